@@ -1,0 +1,36 @@
+# fosc: the two commands of the README are `make demo` and `make test`.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.fosc-installed
+SOURCES := pyproject.toml CMakeLists.txt $(wildcard solver/CMakeLists.txt solver/src/*.cpp solver/src/*.hpp)
+
+.PHONY: setup demo test test-fast bench validate clean
+
+setup: $(STAMP)
+
+$(STAMP): $(SOURCES)
+	./scripts/install-system-deps.sh
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/fosc doctor
+	touch $(STAMP)
+
+demo: setup
+	$(BIN)/fosc demo --study study-demo
+
+test: setup
+	$(BIN)/python -m pytest -q -ra
+
+test-fast: setup
+	$(BIN)/python -m pytest -q -ra -m "not slow"
+
+bench: setup
+	$(BIN)/python benchmarks/bench.py
+
+validate: setup
+	$(BIN)/python benchmarks/validate.py
+
+clean:
+	rm -rf build $(VENV) study study-demo

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Debian packages fosc needs on a bare machine: the X11/GL libraries gmsh's PyPI wheel links
+# against, a C++ compiler and CMake for the bundled solver, and OpenFOAM for the second adapter.
+# Installs only what is missing; needs root (or sudo).
+set -euo pipefail
+pkgs=(libglu1-mesa libxcursor1 libxft2 libxinerama1 libxrender1 libxi6 libgl1 libxext6 g++ cmake make python3-venv)
+if [ "${FOSC_WITH_OPENFOAM:-1}" = 1 ]; then pkgs+=(openfoam); fi
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+if ! command -v apt-get >/dev/null; then
+  echo "fosc: please install these Debian/Ubuntu packages (or equivalents): ${missing[*]}" >&2
+  exit 1
+fi
+SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+echo "fosc: installing Debian packages: ${missing[*]}"
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null

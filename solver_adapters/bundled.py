@@ -1,0 +1,118 @@
+"""The bundled C++ finite-volume solver (solver/ in the repository, fosc/_bin/fosc-solver installed)."""
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+from typing import ClassVar, Literal
+
+import pandas as pd
+from pydantic import BaseModel, ConfigDict, Field
+
+from fosc.errors import FoscError, SolverError
+
+from .base import CaseJob, Progress, RawHistory, SolverAdapter, render_template, stream_subprocess
+
+_PACKAGE_BIN = Path(__file__).resolve().parent.parent / "_bin" / "fosc-solver"
+_SOURCE_TREE_BIN = Path(__file__).resolve().parent.parent / "build" / "dev" / "solver" / "fosc-solver"
+
+
+class BundledSettings(BaseModel):
+    """[solver.settings] of a case spec when solver = "bundled"."""
+
+    model_config = ConfigDict(extra="forbid")
+    order: Literal[1, 2] = 2
+    limiter: Literal["venkatakrishnan", "none"] = "venkatakrishnan"
+    venkat_k: float = Field(5.0, gt=0)
+    steady_max_iter: int = Field(800, ge=1)
+    steady_tol: float = Field(1e-6, gt=0, lt=1)
+    cfl_min: float = Field(5.0, gt=0)
+    cfl_max: float = Field(100.0, gt=0)
+    inner_max_iter: int = Field(20, ge=1)
+    inner_tol: float = Field(1e-3, gt=0, lt=1)
+    cfl_inner: float = Field(100.0, gt=0)
+    checkpoint_every: int = Field(50, ge=1)
+
+
+def solver_binary() -> Path:
+    """$FOSC_SOLVER_BIN, else the binary installed in the package, else a development build."""
+    env = os.environ.get("FOSC_SOLVER_BIN")
+    candidates = [Path(env)] if env else [_PACKAGE_BIN, _SOURCE_TREE_BIN]
+    for path in candidates:
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+    raise FoscError(
+        "the bundled solver binary fosc-solver was not found (looked in: "
+        + ", ".join(map(str, candidates)) + ")",
+        "install fosc with `make setup` (or `pip install .`), which builds it with CMake",
+    )
+
+
+class BundledAdapter(SolverAdapter):
+    name: ClassVar[str] = "bundled"
+    description: ClassVar[str] = "bundled implicit finite-volume Euler solver (C++/OpenMP)"
+    settings_model: ClassVar[type[BaseModel]] = BundledSettings
+
+    def available(self) -> tuple[bool, str]:
+        try:
+            exe = solver_binary()
+        except FoscError as exc:
+            return False, exc.message
+        out = subprocess.run([str(exe), "--version"], capture_output=True, text=True, timeout=30)
+        return out.returncode == 0, (out.stdout.strip() or out.stderr.strip())
+
+    def prepare(self, job: CaseJob) -> Path:
+        case_dir = job.case_dir
+        case_dir.mkdir(parents=True, exist_ok=True)
+        settings = BundledSettings(**job.solver_settings)
+        if job.unsteady:
+            job.kinematics.table(job.times).to_csv(case_dir / "motion.csv.tmp", index=False, float_format="%.17g")
+            os.replace(case_dir / "motion.csv.tmp", case_dir / "motion.csv")
+        context = dict(
+            job=job, settings=settings, mesh_path=str(Path(job.mesh.su2).resolve()),
+            bcs=job.boundary_conditions, u_inf=job.free_stream_velocity,
+            restart=0, n_steps=max(len(job.times) - 1, 0),
+        )
+        cfg = case_dir / "solver.cfg"
+        previous = cfg.read_text() if cfg.exists() else None
+        render_template(self.template_dir, "solver.cfg.j2", cfg, context)
+        # Resume only a run whose inputs are unchanged: the checkpoint belongs to that config.
+        if previous is not None and (case_dir / "checkpoint.bin").exists() and \
+                _without_restart(previous) == _without_restart(cfg.read_text()):
+            render_template(self.template_dir, "solver.cfg.j2", cfg, {**context, "restart": 1})
+        return case_dir
+
+    def launch(self, job: CaseJob, progress: Progress | None = None) -> RawHistory:
+        exe = solver_binary()
+        version = self.available()[1]
+        last_error: list[str] = []
+
+        def on_line(line: str) -> None:
+            if line.startswith("PROGRESS") and progress is not None:
+                parts = line.split()
+                try:
+                    progress(int(parts[1]), int(parts[2]), float(parts[3]))
+                except (IndexError, ValueError):
+                    pass
+            elif "error" in line.lower() or "diverged" in line.lower():
+                last_error.append(line)
+
+        rc = stream_subprocess([exe, "solver.cfg"], job.case_dir, job.case_dir / "solver.log", on_line,
+                               env={"OMP_NUM_THREADS": str(job.threads)})
+        history_path = job.case_dir / "history.csv"
+        data = pd.read_csv(history_path) if history_path.exists() and history_path.stat().st_size else pd.DataFrame()
+        if rc == 0:
+            return RawHistory(data, version, complete=True)
+        message = last_error[-1] if last_error else f"fosc-solver exited with code {rc}"
+        hint = {
+            2: "the solver rejected its input: check the case spec (see solver.log in the case directory)",
+            3: "the solution diverged: lower cfl_max / cfl_inner or use order = 1 for the start-up; "
+               "the history so far was kept",
+        }.get(rc, f"see {job.case_dir / 'solver.log'}")
+        raw = RawHistory(data, version, complete=False, message=message)
+        raise SolverError(f"case {job.name}: {message}", hint, exit_code=3 if rc != 2 else 2).with_history(raw)
+
+
+def _without_restart(text: str) -> str:
+    return "\n".join(line for line in text.splitlines() if not line.strip().startswith("restart"))
+
