@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sysconfig
 from pathlib import Path
 from typing import ClassVar, Literal
 
@@ -13,8 +14,14 @@ from fosc.errors import FoscError, SolverError
 
 from .base import CaseJob, Progress, RawHistory, SolverAdapter, render_template, stream_subprocess
 
-_PACKAGE_BIN = Path(__file__).resolve().parent.parent / "_bin" / "fosc-solver"
-_SOURCE_TREE_BIN = Path(__file__).resolve().parent.parent / "build" / "dev" / "solver" / "fosc-solver"
+# A wheel puts the binary beside this package (fosc/_bin); an editable install puts it in
+# site-packages while the Python sources stay in the checkout, which may also hold a dev build.
+_HERE = Path(__file__).resolve().parent.parent
+_CANDIDATES = (
+    _HERE / "_bin" / "fosc-solver",
+    Path(sysconfig.get_paths()["platlib"]) / "fosc" / "_bin" / "fosc-solver",
+    _HERE / "build" / "dev" / "solver" / "fosc-solver",
+)
 
 
 class BundledSettings(BaseModel):
@@ -37,7 +44,7 @@ class BundledSettings(BaseModel):
 def solver_binary() -> Path:
     """$FOSC_SOLVER_BIN, else the binary installed in the package, else a development build."""
     env = os.environ.get("FOSC_SOLVER_BIN")
-    candidates = [Path(env)] if env else [_PACKAGE_BIN, _SOURCE_TREE_BIN]
+    candidates = [Path(env)] if env else list(_CANDIDATES)
     for path in candidates:
         if path.is_file() and os.access(path, os.X_OK):
             return path

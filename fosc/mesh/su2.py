@@ -39,6 +39,11 @@ def orient_vtk(vtk: int, conn: np.ndarray, xyz: np.ndarray) -> tuple[np.ndarray,
     return conn, int(bad.sum())
 
 
+# faces with outward normals (right-hand rule) in VTK node ordering
+WEDGE_FACES = [(0, 1, 2), (3, 5, 4), (0, 3, 4, 1), (1, 4, 5, 2), (2, 5, 3, 0)]
+HEX_FACES = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
+
+
 def _tet_vol(a, b, c, d):
     return _triple(b - a, c - a, d - a) / 6.0
 
@@ -48,19 +53,15 @@ def cell_volumes(vtk: int, conn: np.ndarray, xyz: np.ndarray) -> np.ndarray:
     p = xyz[conn]
     if vtk == 10:
         return _tet_vol(p[:, 0], p[:, 1], p[:, 2], p[:, 3])
-    if vtk == 13:  # VTK wedge: bottom (0,1,2) clockwise seen from the top
-        q = p[:, [0, 2, 1, 3, 5, 4]]
-        return (_tet_vol(q[:, 0], q[:, 1], q[:, 2], q[:, 3]) + _tet_vol(q[:, 1], q[:, 2], q[:, 3], q[:, 4])
-                + _tet_vol(q[:, 2], q[:, 3], q[:, 4], q[:, 5]))
-    if vtk == 12:
+    if vtk in (13, 12):
+        faces = WEDGE_FACES if vtk == 13 else HEX_FACES
         c = p.mean(1)
-        faces = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
         v = np.zeros(len(p))
-        for f in faces:  # outward-ordered faces, pyramids to the centroid
+        for f in faces:  # outward-ordered faces (VTK ordering), fans to the face centre
             fc = p[:, list(f)].mean(1)
-            for k in range(4):
-                a, b = p[:, f[k]], p[:, f[(k + 1) % 4]]
-                v += _tet_vol(c, a, b, fc) * -1.0
+            for k in range(len(f)):
+                a, b = p[:, f[k]], p[:, f[(k + 1) % len(f)]]
+                v -= _tet_vol(fc, a, b, c)
         return v
     if vtk == 14:
         return _tet_vol(p[:, 0], p[:, 1], p[:, 2], p[:, 4]) + _tet_vol(p[:, 0], p[:, 2], p[:, 3], p[:, 4])
