@@ -1,2 +1,65 @@
-def main():
-    print("hi")
+"""`fosc`: forced-oscillation CFD studies (pitch, plunge, flap) and dynamic stability derivatives.
+
+Each sub-command lives in its own module; `main()` is the console script.
+"""
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from fosc import __version__
+from fosc.errors import FoscError
+
+from . import demo, doctor, import_, mesh, report, run, separate, sweep
+from .common import report_error
+
+app = typer.Typer(
+    name="fosc",
+    help=(
+        "Forced-oscillation CFD: run pitching, plunging and flapping cases of a case spec and "
+        "extract the dynamic stability derivatives (Cm_alpha, Cmq, Cm_alphadot).\n\n"
+        "Typical use: `fosc mesh`, `fosc sweep --alphas 0,10,20`, `fosc separate`, `fosc report`. "
+        "Every command takes --case FILE (default: the packaged ANF spec) and --study DIR "
+        "(default ./study). Exit codes: 0 ok, 2 bad input, 3 solver failure, 4 I/O error."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"fosc {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the fosc version and exit.")) -> None:
+    """fosc: forced-oscillation CFD studies."""
+
+
+app.command("mesh")(mesh.command)
+app.command("run")(run.command)
+app.command("sweep")(sweep.command)
+app.command("separate")(separate.command)
+app.command("report")(report.command)
+app.command("import")(import_.command)
+app.command("doctor")(doctor.command)
+app.command("demo")(demo.command)
+
+
+def main() -> None:
+    try:
+        app()
+    except FoscError as exc:  # normally handled in each command; this is the safety net
+        report_error(exc)
+        sys.exit(exc.exit_code)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -36,7 +36,11 @@ def cache_dir(study_dir: Path, body: str, level: str, hash12: str) -> Path:
 
 def make_temp_dir(final: Path) -> Path:
     final.parent.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=f".tmp-{final.name}-", dir=final.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{final.name}-", dir=final.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700
+    return tmp
 
 
 def publish(tmp: Path, final: Path) -> None:

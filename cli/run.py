@@ -1,0 +1,75 @@
+"""`fosc run`: one case (one mode at one angle of attack)."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .common import (DEFAULT_CASE, DEFAULT_STUDY, CaseOpt, ForceOpt, LevelOpt, Mode, SolverOpt, StudyOpt,
+                     ThreadsOpt, handle_errors, stderr_console, value)
+
+
+@handle_errors
+def command(
+    mode: Annotated[Optional[Mode], typer.Option("--mode", "-m", help="Motion (default: the spec's [motion] mode).")] = None,
+    alpha: Annotated[Optional[float], typer.Option("--alpha", "-a", help="Mean angle of attack [deg], -90..90.")] = None,
+    amplitude: Annotated[Optional[float], typer.Option("--amplitude", help="Amplitude [deg], 0 < A <= 10.")] = None,
+    k: Annotated[Optional[float], typer.Option("--k", help="Reduced frequency k = omega L / (2V).")] = None,
+    frequency: Annotated[Optional[float], typer.Option("--frequency", help="Frequency [Hz] (instead of --k).")] = None,
+    cycles: Annotated[Optional[int], typer.Option("--cycles", help="Oscillation cycles.")] = None,
+    steps_per_cycle: Annotated[Optional[int], typer.Option("--steps-per-cycle", help="Time steps per cycle, >= 8.")] = None,
+    level: LevelOpt = None,
+    solver: SolverOpt = None,
+    threads: ThreadsOpt = None,
+    force: ForceOpt = False,
+    case: CaseOpt = DEFAULT_CASE,
+    study: StudyOpt = DEFAULT_STUDY,
+) -> None:
+    """Run one case: mesh (cached), solver, history STUDY/results/<mode>_a<alpha>.h5, and its fit.
+
+    A case whose complete history exists is skipped (use --force); re-running an interrupted case resumes it from the solver's checkpoint.
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from fosc.spec import apply_overrides, load_spec
+    from fosc.study import run_case
+
+    if k is not None and frequency is not None:
+        from fosc.errors import FoscError
+
+        raise FoscError("--k and --frequency are exclusive", "give the reduced frequency or the frequency in Hz")
+    spec = apply_overrides(load_spec(case), mode=value(mode), alpha=alpha, amplitude=amplitude, k=k,
+                           frequency=frequency, cycles=cycles, steps_per_cycle=steps_per_cycle,
+                           level=value(level), solver=value(solver), threads=threads)
+    console = stderr_console()
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=console) as bars:
+        task = bars.add_task(f"{spec.motion.mode} a={spec.motion.alpha_deg:g}", total=None, info="")
+
+        def cb(step: int, total: int, res: float) -> None:
+            bars.update(task, completed=step, total=total, info=f"res {res:.2e}")
+
+        outcome = run_case(spec, spec.motion.mode, spec.motion.alpha_deg, Path(study), progress=cb,
+                           force=force, threads=threads, log=lambda m: console.print(f"[dim]{m}[/dim]"))
+    if outcome.status == "skipped":
+        typer.echo(f"{outcome.name}: skipped, complete history exists ({outcome.history}); use --force to rerun")
+    else:
+        typer.echo(f"{outcome.name}: {outcome.message}, {outcome.n_rows} rows -> {outcome.history}")
+    print_fit(outcome.history)
+
+
+def print_fit(path) -> None:
+    """The per-case fit, if the analysis module can read the history."""
+    try:
+        from fosc.fit import fit_case
+        from fosc.history import read_history
+
+        fit = fit_case(read_history(path))
+    except Exception as exc:  # noqa: BLE001 - the run itself succeeded
+        typer.echo(f"  (no fit: {exc})", err=True)
+        return
+    terms = ", ".join(f"{k} = {v:.4g}" for k, v in fit.coefficients.items() if k.startswith("Cm"))
+    typer.echo(f"  fit over {fit.n_cycles} cycle(s): {terms}  (R^2 {fit.r2:.4f})")
+    for w in fit.warnings:
+        typer.echo(f"  warning: {w}", err=True)

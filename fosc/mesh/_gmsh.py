@@ -1,0 +1,108 @@
+"""Helpers shared by the body modules: gmsh session, boundary classification, size fields."""
+from __future__ import annotations
+
+import contextlib
+
+import gmsh
+
+MARKERS = ("wall", "symmetry", "farfield", "outflow")
+
+
+@contextlib.contextmanager
+def session(name: str, threads: int = 0):
+    """A fresh gmsh model; initialises gmsh (without signal handlers, so it works from any
+    thread) if needed and finalises it again if we initialised it."""
+    owner = not gmsh.isInitialized()
+    if owner:
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
+    gmsh.model.add(name)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.Verbosity", 2)
+        if threads:
+            gmsh.option.setNumber("General.NumThreads", threads)
+        gmsh.logger.start()
+        yield gmsh
+    finally:
+        with contextlib.suppress(Exception):
+            gmsh.logger.stop()
+        with contextlib.suppress(Exception):
+            gmsh.model.remove()
+        if owner:
+            gmsh.finalize()
+
+
+def last_errors() -> str:
+    with contextlib.suppress(Exception):
+        msgs = [m for m in gmsh.logger.get() if "rror" in m]
+        return "; ".join(msgs[-3:])
+    return ""
+
+
+def bbox(dim, tag):
+    return gmsh.model.occ.getBoundingBox(dim, tag)
+
+
+def classify(volume_tags, *, x_out: float, inside_body, tol: float) -> dict[str, list[int]]:
+    """Split the boundary surfaces of the fluid volume(s) into the four markers.
+    symmetry: planar at y = 0; outflow: planar at x = x_out; wall: bounding box inside the
+    body box (callable inside_body(bbox) -> bool); farfield: the rest."""
+    surfs = gmsh.model.getBoundary([(3, v) for v in volume_tags], combined=True, oriented=False)
+    groups = {m: [] for m in MARKERS}
+    for dim, tag in surfs:
+        tag = abs(tag)
+        x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(2, tag)
+        if abs(y0) < tol and abs(y1) < tol:
+            groups["symmetry"].append(tag)
+        elif abs(x0 - x_out) < tol and abs(x1 - x_out) < tol:
+            groups["outflow"].append(tag)
+        elif inside_body((x0, y0, z0, x1, y1, z1)):
+            groups["wall"].append(tag)
+        else:
+            groups["farfield"].append(tag)
+    return groups
+
+
+def add_groups(volume_tags, groups: dict[str, list[int]]) -> None:
+    gmsh.model.addPhysicalGroup(3, list(volume_tags), name="fluid")
+    for name in MARKERS:
+        if not groups[name]:
+            raise RuntimeError(f"no surfaces found for marker {name!r}")
+        gmsh.model.addPhysicalGroup(2, sorted(groups[name]), name=name)
+
+
+def threshold_field(entities: dict, size_min: float, size_max: float, dist_min: float,
+                    growth: float, sampling: int = 0) -> int:
+    """Distance + Threshold: size_min up to dist_min, then growing linearly with slope
+    `growth` (size per unit distance) to size_max."""
+    fd = gmsh.model.mesh.field.add("Distance")
+    for key, val in entities.items():
+        gmsh.model.mesh.field.setNumbers(fd, key, list(val))
+    if sampling:
+        gmsh.model.mesh.field.setNumber(fd, "Sampling", sampling)
+    ft = gmsh.model.mesh.field.add("Threshold")
+    gmsh.model.mesh.field.setNumber(ft, "InField", fd)
+    gmsh.model.mesh.field.setNumber(ft, "SizeMin", size_min)
+    gmsh.model.mesh.field.setNumber(ft, "SizeMax", size_max)
+    gmsh.model.mesh.field.setNumber(ft, "DistMin", dist_min)
+    gmsh.model.mesh.field.setNumber(ft, "DistMax", dist_min + max(size_max - size_min, 0.0) / growth)
+    return ft
+
+
+def constant_field(surfaces: list[int], size: float) -> int:
+    """Exactly `size` on the given surfaces (and their boundary curves), +inf elsewhere."""
+    fc = gmsh.model.mesh.field.add("Constant")
+    gmsh.model.mesh.field.setNumbers(fc, "SurfacesList", list(surfaces))
+    gmsh.model.mesh.field.setNumber(fc, "VIn", size)
+    gmsh.model.mesh.field.setNumber(fc, "VOut", 1e22)
+    gmsh.model.mesh.field.setNumber(fc, "IncludeBoundary", 1)
+    return fc
+
+
+def min_field(fields: list[int]) -> None:
+    fm = gmsh.model.mesh.field.add("Min")
+    gmsh.model.mesh.field.setNumbers(fm, "FieldsList", fields)
+    gmsh.model.mesh.field.setAsBackgroundMesh(fm)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)

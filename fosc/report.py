@@ -1,0 +1,237 @@
+"""Plots and a Markdown summary of a study: `study/report/*.png` + `summary.md`."""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from fosc.errors import BAD_INPUT, IO_FAILED, FoscError  # noqa: E402
+from fosc.fit import CaseFit  # noqa: E402
+from fosc.history import now_iso, read_history  # noqa: E402
+from fosc.separate import DISPLAY, SeparationResult, separate, table_cells  # noqa: E402
+
+MODE_STYLE = {"pitch": ("C0", "o"), "plunge": ("C1", "s"), "flap": ("C2", "^"), "steady": ("k", "D")}
+#: table column -> panel of the derivatives figure it belongs to
+PANELS = {
+    "static": ["Cm_alpha_pitch", "Cm_alpha_plunge", "Cm_theta_flap"],
+    "damping": ["damping_sum", "Cm_alphadot", "Cmq", "plunge_plus_flap"],
+    "closure": ["closure_damping", "closure_Cm_alpha"],
+    "cm0": ["Cm0_steady", "Cm0_pitch", "Cm0_plunge", "Cm0_flap"],
+}
+ALIASES = {"Cm_alpha": "Cm_alpha_pitch", "Cmq+Cm_alphadot": "damping_sum", "Cmq_plus_Cm_alphadot": "damping_sum",
+           "Cm0": "Cm0_steady", "Cm_theta": "Cm_theta_flap"}
+LABELS = {
+    "Cm_alpha_pitch": "Cm_alpha (pitch)", "Cm_alpha_plunge": "Cm_alpha (plunge)", "Cm_theta_flap": "Cm_theta (flap)",
+    "damping_sum": "Cmq + Cm_alphadot", "Cm_alphadot": "Cm_alphadot", "Cmq": "Cmq",
+    "plunge_plus_flap": "plunge + flap", "closure_damping": "closure, damping sum",
+    "closure_Cm_alpha": "closure, Cm_alpha", "Cm0_steady": "steady", "Cm0_pitch": "pitch",
+    "Cm0_plunge": "plunge", "Cm0_flap": "flap",
+}
+COLUMN_STYLE = {
+    "Cm_alpha_pitch": ("C0", "o"), "Cm_alpha_plunge": ("C1", "s"), "Cm_theta_flap": ("C2", "^"),
+    "damping_sum": ("C0", "o"), "Cm_alphadot": ("C1", "s"), "Cmq": ("C2", "^"), "plunge_plus_flap": ("C3", "x"),
+    "closure_damping": ("C0", "o"), "closure_Cm_alpha": ("C1", "s"),
+    "Cm0_steady": ("k", "D"), "Cm0_pitch": ("C0", "o"), "Cm0_plunge": ("C1", "s"), "Cm0_flap": ("C2", "^"),
+}
+
+
+def _save(fig, path: Path) -> Path:
+    tmp = path.with_name(path.stem + ".tmp.png")
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def _case_regressors(f: CaseFit, data: pd.DataFrame):
+    """x signals for the loops: (label, values) pairs for the mode's two excited regressors."""
+    L, V = float(f.attrs.get("reference_length", 1.0)), float(f.attrs.get("velocity", 1.0))
+    s = L / (2 * V)
+    if f.mode == "plunge":  # theta and q vanish in plunge: show its own regressors instead
+        return [("dalpha [deg]", np.degrees(data["alpha"].to_numpy() - f.alpha0)),
+                ("alphadot_hat", data["alpha_dot"].to_numpy() * s)]
+    return [("theta [deg]", np.degrees(data["theta"].to_numpy())), ("q_hat", data["q"].to_numpy() * s)]
+
+
+def plot_case(f: CaseFit, out_dir: Path) -> list[Path]:
+    h = read_history(f.path)
+    d = h.data.sort_values("time", kind="stable")
+    out = []
+    if f.mode == "steady":
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        x = d["step"].to_numpy() if "step" in d else np.arange(len(d))
+        ax.plot(x, d["Cm"], lw=1)
+        ax.axhline(f.coefficients["Cm0"], color="k", ls="--", lw=0.8, label=f"Cm0 = {f.coefficients['Cm0']:.5g}")
+        ax.set(xlabel="iteration", ylabel="Cm", title=f"{f.case}: steady convergence")
+        ax.legend(loc="best")
+        fig.tight_layout()
+        out.append(_save(fig, out_dir / f"{f.case}_history.png"))
+        return out
+
+    t = d["time"].to_numpy()
+    cm = d["Cm"].to_numpy()
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    ax.axvspan(min(t[0], 0.0), f.t_start, color="0.85", label=f"transient ({f.transient_cycles:g} cycle(s), discarded)")
+    if t[-1] > f.t_end:
+        ax.axvspan(f.t_end, t[-1], color="0.93", label="incomplete cycle (not fitted)")
+    ax.plot(t, cm, lw=1, label="Cm")
+    for i in range(int(math.floor(t[-1] / f.period)) + 1):
+        ax.axvline(i * f.period, color="0.6", lw=0.5, ls=":")
+    damp = f.damping_term
+    ax.set(xlabel="time [s]", ylabel="Cm",
+           title=f"{f.case}: {damp} = {f.coefficients[damp]:.5g} ± {f.std.get(damp, math.nan):.2g}, R² = {f.r2:.6f}")
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    out.append(_save(fig, out_dir / f"{f.case}_history.png"))
+
+    sel = (t >= f.t_start - 1e-9 * f.period) & (t < f.t_end - 1e-9 * f.period)
+    regs = _case_regressors(f, d)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+    dcm = cm - f.coefficients["Cm0"]
+    for ax, (label, x) in zip(axes, regs):
+        ax.plot(x[~sel], dcm[~sel], color="0.75", lw=0.8, label="transient")
+        ax.plot(x[sel], dcm[sel], lw=1.2, color=MODE_STYLE[f.mode][0], label="fitted cycles")
+        ax.set(xlabel=label, ylabel="Cm - Cm0")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle(f"{f.case}: hysteresis loops")
+    fig.tight_layout()
+    out.append(_save(fig, out_dir / f"{f.case}_loops.png"))
+    return out
+
+
+def read_reference(reference_csv) -> tuple[pd.DataFrame, list[str]]:
+    """Reference points: alpha_deg plus derivative columns (table names or aliases)."""
+    p = Path(reference_csv)
+    if not p.exists():
+        raise FoscError(f"reference CSV {p} not found", "check the path of --reference", IO_FAILED)
+    try:
+        ref = pd.read_csv(p, comment="#", skipinitialspace=True)
+    except Exception as exc:
+        raise FoscError(f"cannot read reference CSV {p}: {exc}", "a CSV with a header line", BAD_INPUT) from None
+    ref.columns = [str(c).strip() for c in ref.columns]
+    if "alpha_deg" not in ref.columns:
+        raise FoscError(f"reference CSV {p.name} has no column 'alpha_deg' (found: {', '.join(ref.columns)})",
+                        "columns: alpha_deg plus derivative names such as damping_sum, Cm_alpha_pitch, Cmq",
+                        BAD_INPUT)
+    ref = ref.rename(columns={c: ALIASES[c] for c in ref.columns if c in ALIASES and ALIASES[c] not in ref.columns})
+    known = {c for cols in PANELS.values() for c in cols}
+    unused = [c for c in ref.columns if c != "alpha_deg" and c not in known]
+    return ref, unused
+
+
+def _panel(ax, table: pd.DataFrame, cols: list[str], ref: pd.DataFrame | None, scale: float = 1.0):
+    a = table["alpha_deg"].to_numpy(float)
+    for col in cols:
+        y = table[col].to_numpy(float) * scale
+        if not np.isfinite(y).any():
+            continue
+        color, marker = COLUMN_STYLE[col]
+        src = table.get(f"source_{col}")
+        derived = np.array([bool(s) and s not in ("pitch", "plunge", "flap") for s in src]) if src is not None \
+            else np.zeros(len(a), bool)
+        std = table[f"{col}_std"].to_numpy(float) * scale if f"{col}_std" in table else None
+        ax.plot(a, y, color=color, lw=0.8)
+        m = ~derived & np.isfinite(y)
+        if m.any():
+            ax.errorbar(a[m], y[m], yerr=None if std is None else np.nan_to_num(std[m]), fmt=marker, color=color,
+                        capsize=3, label=LABELS[col])
+        if derived.any():
+            ax.plot(a[derived], y[derived], marker, mfc="none", color=color, label=f"{LABELS[col]} (derived)")
+        if ref is not None and col in ref.columns:
+            r = ref[["alpha_deg", col]].dropna()
+            ax.plot(r["alpha_deg"], r[col] * scale, "x", color=color, ms=8, mew=2, label=f"{LABELS[col]} (reference)")
+    ax.set_xlabel("alpha0 [deg]")
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="best", fontsize=7)
+
+
+def plot_derivatives(table: pd.DataFrame, out_dir: Path, ref: pd.DataFrame | None) -> list[Path]:
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    _panel(axes[0], table, PANELS["static"], ref)
+    axes[0].set(ylabel="per rad", title="static: Cm_alpha per mode")
+    _panel(axes[1], table, PANELS["damping"], ref)
+    axes[1].set(ylabel="per rad", title="damping terms")
+    _panel(axes[2], table, PANELS["closure"], ref, scale=100.0)
+    axes[2].axhspan(-5, 5, color="0.9", zorder=0)
+    axes[2].set(ylabel="%", title="closure (plunge + flap - pitch) / pitch")
+    fig.tight_layout()
+    paths = [_save(fig, out_dir / "derivatives.png")]
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    _panel(ax, table, PANELS["cm0"], ref)
+    ax.set(ylabel="Cm0", title="mean pitching moment against alpha0")
+    fig.tight_layout()
+    paths.append(_save(fig, out_dir / "cm0.png"))
+    return paths
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---:" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def make_report(results_dir, out_dir, reference_csv=None) -> Path:
+    """Write the plots and `summary.md` into out_dir; returns the summary path."""
+    results_dir, out_dir = Path(results_dir), Path(out_dir)
+    ref, unused = (read_reference(reference_csv) if reference_csv is not None else (None, []))
+    result: SeparationResult = separate(results_dir, write=False)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    case_plots: dict[str, list[Path]] = {}
+    warnings = list(result.warnings)
+    for f in result.fits:
+        try:
+            case_plots[f.case] = plot_case(f, out_dir)
+        except Exception as exc:  # a plot must not lose the whole report
+            warnings.append(f"{f.case}: plot failed ({exc})")
+    summary_plots = plot_derivatives(result.table, out_dir, ref)
+    if unused:
+        warnings.append(f"reference columns not plotted (unknown names): {', '.join(unused)}")
+
+    md = [f"# fosc report: {results_dir}", "", f"Generated {now_iso()} from {len(result.fits)} case(s).", ""]
+    md += ["## Derivatives", "", "Per radian, rates scaled by L/(2V), Cm positive nose-up about the moment "
+           "reference; `*` marks a value derived from the other two modes; closure = (plunge + flap - pitch) / pitch.",
+           ""]
+    md.append(_md_table([t for t, _ in DISPLAY] + ["modes"],
+                        [table_cells(r) + [str(r["modes"])] for _, r in result.table.iterrows()]))
+    md += ["", "![derivatives](derivatives.png)", "", "![Cm0](cm0.png)", ""]
+    if ref is not None:
+        md += [f"Reference points (crosses) from `{Path(reference_csv).name}`.", ""]
+    md += ["## Cases", ""]
+    rows = []
+    for f in result.fits:
+        damp = f.damping_term
+        rows.append([f.case, f.mode, f"{f.alpha0_deg:g}", f"{f.coefficients.get('Cm0', math.nan):.5g}",
+                     f"{damp} = {f.coefficients[damp]:.5g} ± {f.std.get(damp, math.nan):.2g}" if damp else "-",
+                     f"{f.r2:.6f}" if np.isfinite(f.r2) else "-", f"{f.rms:.3g}" if np.isfinite(f.rms) else "-",
+                     str(f.n_cycles), "yes" if f.converged else "no", f.source])
+    md.append(_md_table(["case", "mode", "alpha [deg]", "Cm0", "damping term", "R²", "RMS", "cycles",
+                         "converged", "source"], rows))
+    md.append("")
+    for case, paths in case_plots.items():
+        md.append(f"### {case}")
+        md.append("")
+        md += [f"![{p.stem}]({p.name})" for p in paths]
+        md.append("")
+    if any(f.mode == "plunge" for f in result.fits):
+        md += ["Plunge loops are drawn against dalpha and alphadot_hat (theta and q vanish in plunge).", ""]
+    if warnings:
+        md += ["## Warnings", ""] + [f"- {w}" for w in warnings] + [""]
+    summary = out_dir / "summary.md"
+    tmp = summary.with_name(summary.name + ".tmp")
+    tmp.write_text("\n".join(md), encoding="utf-8")
+    os.replace(tmp, summary)
+    return summary

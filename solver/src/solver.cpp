@@ -1,0 +1,389 @@
+// Residual, LU-SGS and helpers. All loops are deterministic: face loops write per-face
+// results, cell loops gather in a fixed order, reductions use fixed blocks.
+#include "solver.hpp"
+
+#include <omp.h>
+
+#include <cstdlib>
+#include <cstring>
+
+#include "numerics.hpp"
+
+using namespace fosc;
+
+Frame make_frame(double th, double om, const double* d, const double* v) {
+  Frame f;
+  f.th = th;
+  f.c = std::cos(th);
+  f.s = std::sin(th);
+  f.om = om;
+  for (int k = 0; k < 3; ++k) { f.d[k] = d[k]; f.vp[k] = v[k]; }
+  // body components of the pivot velocity: R^T v
+  f.vb[0] = v[0] * f.c - v[2] * f.s;
+  f.vb[1] = v[1];
+  f.vb[2] = v[0] * f.s + v[2] * f.c;
+  return f;
+}
+
+static const int NB = 1024;  // reduction block size (fixed: independent of the thread count)
+
+Solver::Solver(const Mesh& mesh, const Config& c) : m(mesh), cfg(c), g(c.gamma) {
+  Winf[0] = cfg.rho_inf; Winf[1] = cfg.u_inf; Winf[2] = cfg.v_inf; Winf[3] = cfg.w_inf; Winf[4] = cfg.p_inf;
+  double V2 = cfg.u_inf * cfg.u_inf + cfg.v_inf * cfg.v_inf + cfg.w_inf * cfg.w_inf;
+  Uinf[0] = Winf[0];
+  for (int k = 1; k < 4; ++k) Uinf[k] = Winf[0] * Winf[k];
+  Uinf[4] = Winf[4] / (g - 1.0) + 0.5 * Winf[0] * V2;
+  qinf = 0.5 * cfg.rho_inf * V2;
+  int n = m.ncell, nf = m.nface + m.nbface;
+  W.resize(5 * (size_t)n);
+  G.assign(15 * (size_t)n, 0.0);
+  Res.resize(5 * (size_t)n);
+  Dsum.resize(n);
+  flux.resize(5 * (size_t)nf);
+  lamA.resize(nf);
+  nI.resize(3 * (size_t)nf);
+  vnf.resize(nf);
+  bp.resize(m.nbface);
+  double cinf = std::sqrt(g * cfg.p_inf / cfg.rho_inf);
+  double vref = std::max(std::sqrt(V2), cinf);
+  ref2 = {cfg.rho_inf * cfg.rho_inf, vref * vref, vref * vref, vref * vref, cfg.p_inf * cfg.p_inf};
+  blocksum.resize((n + NB - 1) / NB);
+}
+
+void Solver::set_uniform(double* U) const {
+  for (int c = 0; c < m.ncell; ++c)
+    for (int k = 0; k < 5; ++k) U[5 * c + k] = Uinf[k];
+}
+
+static inline void rotate(const Frame& fr, const double* nb, double* ni) {
+  ni[0] = nb[0] * fr.c + nb[2] * fr.s;
+  ni[1] = nb[1];
+  ni[2] = -nb[0] * fr.s + nb[2] * fr.c;
+}
+
+void Solver::residual(const double* U, const Frame& fr, int order) {
+  const int n = m.ncell, nfi = m.nface, nf = m.nface + m.nbface;
+  const double gm1 = g - 1.0;
+  const bool second = order == 2;
+  const bool lim = cfg.limiter;
+  const bool use_roe = cfg.flux == "roe";
+  const double kfac = cfg.venkat_k / cfg.ref_length;
+  static const bool bfirst = std::getenv("FOSC_BFIRST") != nullptr;
+  double* Wp = W.data();
+  double* Gp = G.data();
+  double* Fp = flux.data();
+  double* Lp = lamA.data();
+  double* nIp = nI.data();
+  double* vnp = vnf.data();
+  double* Rp = Res.data();
+  double* Dp = Dsum.data();
+  const int* hs = m.hf_start.data();
+  const int* hnb = m.hf_nb.data();
+  const int* hface = m.hf_face.data();
+  const double* hw = m.hf_w.data();
+  const double* hdx = m.hf_dx.data();
+  const double* r2 = ref2.data();
+#pragma omp parallel
+  {
+#pragma omp for schedule(static)
+    for (int c = 0; c < n; ++c) {
+      const double* u = U + 5 * c;
+      double* w = Wp + 5 * c;
+      double ir = 1.0 / u[0];
+      w[0] = u[0];
+      w[1] = u[1] * ir;
+      w[2] = u[2] * ir;
+      w[3] = u[3] * ir;
+      w[4] = gm1 * (u[4] - 0.5 * (u[1] * w[1] + u[2] * w[2] + u[3] * w[3]));
+    }
+    if (second) {
+#pragma omp for schedule(static)
+      for (int c = 0; c < n; ++c) {
+        const double* wi = Wp + 5 * c;
+        double gr[15] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+        double mn[5] = {0, 0, 0, 0, 0}, mx[5] = {0, 0, 0, 0, 0};
+        const int h0 = hs[c], h1 = hs[c + 1];
+        for (int h = h0; h < h1; ++h) {
+          int j = hnb[h];
+          if (j < 0) continue;
+          const double* wj = Wp + 5 * j;
+          const double* wt = hw + 3 * h;
+          for (int k = 0; k < 5; ++k) {
+            double d = wj[k] - wi[k];
+            gr[3 * k] += wt[0] * d;
+            gr[3 * k + 1] += wt[1] * d;
+            gr[3 * k + 2] += wt[2] * d;
+            mn[k] = std::min(mn[k], d);
+            mx[k] = std::max(mx[k], d);
+          }
+        }
+        double* go = Gp + 15 * c;
+        if (lim) {
+          double hk = kfac * m.hcell[c];
+          double e3 = hk * hk * hk;
+          double psi[5] = {1, 1, 1, 1, 1};
+          for (int h = h0; h < h1; ++h) {
+            const double* dx = hdx + 3 * h;
+            for (int k = 0; k < 5; ++k) {
+              double d2 = gr[3 * k] * dx[0] + gr[3 * k + 1] * dx[1] + gr[3 * k + 2] * dx[2];
+              double e2 = e3 * r2[k];
+              double p;
+              if (d2 > 1e-14 * std::sqrt(r2[k])) p = venkat(mx[k], d2, e2);
+              else if (d2 < -1e-14 * std::sqrt(r2[k])) p = venkat(mn[k], d2, e2);
+              else p = 1.0;
+              psi[k] = std::min(psi[k], p);
+            }
+          }
+          for (int k = 0; k < 5; ++k) {
+            double p = std::max(0.0, psi[k]);
+            go[3 * k] = gr[3 * k] * p;
+            go[3 * k + 1] = gr[3 * k + 1] * p;
+            go[3 * k + 2] = gr[3 * k + 2] * p;
+          }
+        } else {
+          for (int k = 0; k < 15; ++k) go[k] = gr[k];
+        }
+      }
+    }
+    // interior faces
+#pragma omp for schedule(static)
+    for (int f = 0; f < nfi; ++f) {
+      const int L = m.fL[f], R = m.fR[f];
+      const double* nb = &m.fn[3 * f];
+      double ni[3];
+      rotate(fr, nb, ni);
+      double vn = fr.vb[0] * nb[0] + fr.vb[1] * nb[1] + fr.vb[2] * nb[2] + fr.om * m.fSg[f];
+      nIp[3 * f] = ni[0]; nIp[3 * f + 1] = ni[1]; nIp[3 * f + 2] = ni[2];
+      vnp[f] = vn;
+      double WL[5], WR[5];
+      const double* wl = Wp + 5 * L;
+      const double* wr = Wp + 5 * R;
+      if (second) {
+        const double* gl = Gp + 15 * L;
+        const double* gr = Gp + 15 * R;
+        const double* dl = &m.fdxL[3 * f];
+        const double* dr = &m.fdxR[3 * f];
+        for (int k = 0; k < 5; ++k) {
+          WL[k] = wl[k] + gl[3 * k] * dl[0] + gl[3 * k + 1] * dl[1] + gl[3 * k + 2] * dl[2];
+          WR[k] = wr[k] + gr[3 * k] * dr[0] + gr[3 * k + 1] * dr[1] + gr[3 * k + 2] * dr[2];
+        }
+        if (!(WL[0] > 0 && WL[4] > 0)) for (int k = 0; k < 5; ++k) WL[k] = wl[k];
+        if (!(WR[0] > 0 && WR[4] > 0)) for (int k = 0; k < 5; ++k) WR[k] = wr[k];
+      } else {
+        for (int k = 0; k < 5; ++k) { WL[k] = wl[k]; WR[k] = wr[k]; }
+      }
+      double F[5], lam;
+      if (use_roe) roe(WL, WR, ni, vn, g, F, lam);
+      else hllc(WL, WR, ni, vn, g, F, lam);
+      const double A = m.fA[f];
+      double* fo = Fp + 5 * f;
+      for (int k = 0; k < 5; ++k) fo[k] = F[k] * A;
+      Lp[f] = lam * A;
+    }
+    // boundary faces
+#pragma omp for schedule(static)
+    for (int f = nfi; f < nf; ++f) {
+      const int b = f - nfi, L = m.fL[f], bt = m.btype[b];
+      const double* nb = &m.fn[3 * f];
+      double ni[3];
+      rotate(fr, nb, ni);
+      double vn = fr.vb[0] * nb[0] + fr.vb[1] * nb[1] + fr.vb[2] * nb[2] + fr.om * m.fSg[f];
+      nIp[3 * f] = ni[0]; nIp[3 * f + 1] = ni[1]; nIp[3 * f + 2] = ni[2];
+      vnp[f] = vn;
+      double WL[5], WR[5];
+      const double* wl = Wp + 5 * L;
+      if (second && !bfirst) {
+        const double* gl = Gp + 15 * L;
+        const double* dl = &m.fdxL[3 * f];
+        for (int k = 0; k < 5; ++k) WL[k] = wl[k] + gl[3 * k] * dl[0] + gl[3 * k + 1] * dl[1] + gl[3 * k + 2] * dl[2];
+        if (!(WL[0] > 0 && WL[4] > 0)) for (int k = 0; k < 5; ++k) WL[k] = wl[k];
+      } else {
+        for (int k = 0; k < 5; ++k) WL[k] = wl[k];
+      }
+      if (bt == BC_WALL || bt == BC_SYMMETRY) {
+        double qr = WL[1] * ni[0] + WL[2] * ni[1] + WL[3] * ni[2] - vn;
+        WR[0] = WL[0];
+        WR[1] = WL[1] - 2 * qr * ni[0];
+        WR[2] = WL[2] - 2 * qr * ni[1];
+        WR[3] = WL[3] - 2 * qr * ni[2];
+        WR[4] = WL[4];
+      } else if (bt == BC_OUTFLOW) {
+        for (int k = 0; k < 5; ++k) WR[k] = WL[k];
+      } else {  // characteristic far field
+        double ci = std::sqrt(g * WL[4] / WL[0]);
+        double cinf = std::sqrt(g * Winf[4] / Winf[0]);
+        double uni = WL[1] * ni[0] + WL[2] * ni[1] + WL[3] * ni[2];
+        double uninf = Winf[1] * ni[0] + Winf[2] * ni[1] + Winf[3] * ni[2];
+        double qi = uni - vn, qinf_n = uninf - vn;
+        if (qinf_n <= -cinf) {
+          for (int k = 0; k < 5; ++k) WR[k] = Winf[k];
+        } else if (qi >= ci) {
+          for (int k = 0; k < 5; ++k) WR[k] = WL[k];
+        } else {
+          double Rp = qi + 2.0 * ci / gm1, Rm = qinf_n - 2.0 * cinf / gm1;
+          double qb = 0.5 * (Rp + Rm), cb = 0.25 * gm1 * (Rp - Rm);
+          const double* ref = qb < 0 ? Winf : WL;
+          double unref = qb < 0 ? uninf : uni;
+          double s = ref[4] / std::pow(ref[0], g);
+          double rb = std::pow(cb * cb / (g * s), 1.0 / gm1);
+          double pb = rb * cb * cb / g;
+          WR[0] = rb;
+          for (int d = 0; d < 3; ++d) WR[1 + d] = ref[1 + d] + (qb + vn - unref) * ni[d];
+          WR[4] = pb;
+        }
+      }
+      double F[5], lam;
+      if (use_roe) roe(WL, WR, ni, vn, g, F, lam);
+      else hllc(WL, WR, ni, vn, g, F, lam);
+      const double A = m.fA[f];
+      double* fo = Fp + 5 * f;
+      for (int k = 0; k < 5; ++k) fo[k] = F[k] * A;
+      Lp[f] = lam * A;
+      bp[b] = F[1] * ni[0] + F[2] * ni[1] + F[3] * ni[2];  // face pressure (wall: u_rel.n = 0)
+    }
+    // gather
+#pragma omp for schedule(static)
+    for (int c = 0; c < n; ++c) {
+      double r0 = 0, r1 = 0, r2_ = 0, r3 = 0, r4 = 0, ds = 0;
+      for (int h = hs[c]; h < hs[c + 1]; ++h) {
+        int f = hface[h], j = hnb[h];
+        const double* fo = Fp + 5 * f;
+        if (j >= 0 && j < c) {
+          r0 -= fo[0]; r1 -= fo[1]; r2_ -= fo[2]; r3 -= fo[3]; r4 -= fo[4];
+        } else {
+          r0 += fo[0]; r1 += fo[1]; r2_ += fo[2]; r3 += fo[3]; r4 += fo[4];
+        }
+        ds += Lp[f];
+      }
+      double* r = Rp + 5 * c;
+      r[0] = r0; r[1] = r1; r[2] = r2_; r[3] = r3; r[4] = r4;
+      Dp[c] = ds;
+    }
+  }
+}
+
+void Solver::lusgs(const double* rhs, const double* D, double* dU) {
+  const int ncol = (int)m.colour_start.size() - 1;
+  const int* hs = m.hf_start.data();
+  const int* hnb = m.hf_nb.data();
+  const int* hface = m.hf_face.data();
+  const double* Wp = W.data();
+  const double* nIp = nI.data();
+  const double* vnp = vnf.data();
+  const double* Lp = lamA.data();
+  const double* Ap = m.fA.data();
+  const double gg = g;
+#pragma omp parallel
+  {
+    for (int col = 0; col < ncol; ++col) {
+#pragma omp for schedule(dynamic, 1)
+      for (int bk = m.colour_start[col]; bk < m.colour_start[col + 1]; ++bk) {
+        for (int c = m.block_start[bk]; c < m.block_start[bk + 1]; ++c) {
+          double r[5];
+          for (int k = 0; k < 5; ++k) r[k] = rhs[5 * c + k];
+          for (int h = hs[c]; h < hs[c + 1]; ++h) {
+            int j = hnb[h];
+            if (j < 0 || j > c) continue;
+            int f = hface[h];
+            // outward normal of c is -n_f (c is the right cell of f since j < c)
+            double n[3] = {-nIp[3 * f], -nIp[3 * f + 1], -nIp[3 * f + 2]};
+            double dF[5];
+            jac_vec(Wp + 5 * j, n, -vnp[f], gg, dU + 5 * j, dF);
+            double A = Ap[f], la = Lp[f];
+            for (int k = 0; k < 5; ++k) r[k] -= 0.5 * (A * dF[k] - la * dU[5 * j + k]);
+          }
+          double id = 1.0 / D[c];
+          for (int k = 0; k < 5; ++k) dU[5 * c + k] = r[k] * id;
+        }
+      }
+    }
+    for (int col = ncol - 1; col >= 0; --col) {
+#pragma omp for schedule(dynamic, 1)
+      for (int bk = m.colour_start[col]; bk < m.colour_start[col + 1]; ++bk) {
+        for (int c = m.block_start[bk + 1] - 1; c >= m.block_start[bk]; --c) {
+          double r[5] = {0, 0, 0, 0, 0};
+          for (int h = hs[c]; h < hs[c + 1]; ++h) {
+            int j = hnb[h];
+            if (j <= c) continue;  // also skips boundary (-1)
+            int f = hface[h];
+            const double* n = nIp + 3 * f;  // c is the left cell
+            double dF[5];
+            jac_vec(Wp + 5 * j, n, vnp[f], gg, dU + 5 * j, dF);
+            double A = Ap[f], la = Lp[f];
+            for (int k = 0; k < 5; ++k) r[k] += 0.5 * (A * dF[k] - la * dU[5 * j + k]);
+          }
+          double id = 1.0 / D[c];
+          for (int k = 0; k < 5; ++k) dU[5 * c + k] -= r[k] * id;
+        }
+      }
+    }
+  }
+}
+
+int Solver::update(double* U, const double* dU) {
+  const int n = m.ncell;
+  const double gm1 = g - 1.0;
+  int damped = 0;
+#pragma omp parallel for schedule(static) reduction(+ : damped)
+  for (int c = 0; c < n; ++c) {
+    double* u = U + 5 * c;
+    const double* du = dU + 5 * c;
+    double a = 1.0;
+    for (int t = 0; t < 8; ++t) {
+      double r = u[0] + a * du[0];
+      double mx = u[1] + a * du[1], my = u[2] + a * du[2], mz = u[3] + a * du[3], e = u[4] + a * du[4];
+      double p = gm1 * (e - 0.5 * (mx * mx + my * my + mz * mz) / r);
+      if (r > 0.02 * u[0] && p > 0 && std::isfinite(p)) break;
+      a *= 0.5;
+      if (t == 7) a = 0.0;
+    }
+    if (a < 1.0) ++damped;
+    for (int k = 0; k < 5; ++k) u[k] += a * du[k];
+  }
+  return damped;
+}
+
+double Solver::norm_rho(const double* R) const {
+  const int n = m.ncell;
+  const int nb = (n + NB - 1) / NB;
+  double* bs = const_cast<double*>(blocksum.data());
+#pragma omp parallel for schedule(static)
+  for (int b = 0; b < nb; ++b) {
+    double s = 0;
+    int e = std::min(n, (b + 1) * NB);
+    for (int c = b * NB; c < e; ++c) {
+      double x = R[5 * c] / m.vol[c];
+      s += x * x;
+    }
+    bs[b] = s;
+  }
+  double s = 0;
+  for (int b = 0; b < nb; ++b) s += bs[b];
+  return std::sqrt(s / n);
+}
+
+Coeffs Solver::forces() const {
+  double F[3] = {0, 0, 0}, M[3] = {0, 0, 0};
+  const double* p0 = cfg.moment;
+  for (int b = 0; b < m.nbface; ++b) {
+    if (m.btype[b] != BC_WALL) continue;
+    int f = m.nface + b;
+    double dp = (bp[b] - cfg.p_inf) * m.fA[f];
+    const double* nb = &m.fn[3 * f];
+    double fx = dp * nb[0], fy = dp * nb[1], fz = dp * nb[2];
+    double rx = m.fxc[3 * f] - p0[0], ry = m.fxc[3 * f + 1] - p0[1], rz = m.fxc[3 * f + 2] - p0[2];
+    F[0] += fx; F[1] += fy; F[2] += fz;
+    M[0] += ry * fz - rz * fy;
+    M[1] += rz * fx - rx * fz;
+    M[2] += rx * fy - ry * fx;
+  }
+  Coeffs co;
+  double qs = qinf * cfg.ref_area;
+  double sf = cfg.symmetry_factor;
+  if (!(qs > 0)) qs = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    co.c[k] = sf * F[k] / qs;
+    co.c[3 + k] = sf * M[k] / (qs * cfg.ref_length);
+  }
+  return co;
+}

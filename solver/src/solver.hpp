@@ -1,0 +1,34 @@
+#pragma once
+#include "fosc.hpp"
+
+struct Frame {
+  double th = 0, c = 1, s = 0, om = 0;
+  double d[3] = {0, 0, 0}, vp[3] = {0, 0, 0}, vb[3] = {0, 0, 0};
+};
+Frame make_frame(double th, double om, const double* d, const double* v);
+
+struct Coeffs {
+  double c[6] = {0, 0, 0, 0, 0, 0};  // CA CY CN Cl Cm Cn
+};
+
+class Solver {
+ public:
+  Solver(const Mesh& m, const Config& cfg);
+  // residual R(U) (outflow positive) at the given frame; fills Res, Dsum (sum lambda A), W, wall pressure
+  void residual(const double* U, const Frame& fr, int order);
+  // LU-SGS: solves (diag D + offdiag) dU = rhs; D per cell (scalar)
+  void lusgs(const double* rhs, const double* D, double* dU);
+  // U += dU with positivity safeguard; returns number of cells where the update was damped
+  int update(double* U, const double* dU);
+  double norm_rho(const double* R) const;  // sqrt(mean (R_rho / V)^2)
+  Coeffs forces() const;                    // from the last residual evaluation
+  void set_uniform(double* U) const;
+
+  const Mesh& m;
+  Config cfg;
+  double g;
+  double Winf[5], Uinf[5], qinf;
+  std::vector<double> W, G, Res, Dsum, flux, lamA, nI, vnf, bp;
+  std::vector<double> ref2;  // limiter reference scales^2 per variable
+  std::vector<double> blocksum;
+};

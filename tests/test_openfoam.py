@@ -1,0 +1,344 @@
+"""OpenFOAM adapter: template round trips (no OpenFOAM needed) and a real run on a tiny 2-D plate.
+
+The real runs skip only when OpenFOAM is not installed *and* $CI is unset; in CI they must run
+(`apt-get install -y openfoam`, done by scripts/install-system-deps.sh in `make setup`).
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from fosc.motion import Kinematics, omega_from_reduced_frequency, time_levels
+from solver_adapters import REGISTRY
+from solver_adapters.base import CaseJob, FlowState
+from solver_adapters.openfoam import (OpenFOAMAdapter, OpenFOAMSettings, body_coefficients, parse_boundary,
+                                      read_foam_table, retype_patches)
+
+M_INF, T_INF, P_INF, R_GAS, GAMMA = 1.96, 288.15, 101325.0, 287.05, 1.4
+BETA = math.sqrt(M_INF**2 - 1)
+PATCHES = {"wall": "wall", "farfield": "farfield", "outflow": "outflow", "symmetry": "empty"}
+
+
+# --- a tiny FOAM dictionary reader, independent of the templates -------------------------------
+def _tokens(text: str):
+    text = re.sub(r"/\*.*?\*/", " ", text, flags=re.S)
+    text = re.sub(r"//[^\n]*", " ", text)
+    return re.findall(r'"[^"]*"|[{}();]|[^\s{}();"]+', text)
+
+
+def parse_foam(text: str) -> dict:
+    """FOAM dictionary -> nested dict; values are lists of tokens, '(...)' become lists."""
+    toks = _tokens(text)
+    pos = 0
+
+    def value_until_semicolon():
+        nonlocal pos
+        out, stack = [], [[]]
+        while toks[pos] != ";" or len(stack) > 1:
+            t = toks[pos]
+            if t == "(":
+                stack.append([])
+            elif t == ")":
+                inner = stack.pop()
+                stack[-1].append(inner)
+            else:
+                stack[-1].append(t)
+            pos += 1
+        pos += 1
+        out = stack[0]
+        return out
+
+    def dictionary():
+        nonlocal pos
+        d = {}
+        while pos < len(toks) and toks[pos] != "}":
+            key = toks[pos].strip('"')
+            pos += 1
+            if toks[pos] == "{":
+                pos += 1
+                d[key] = dictionary()
+                pos += 1  # "}"
+            else:
+                d[key] = value_until_semicolon()
+        return d
+
+    return dictionary()
+
+
+def num(v) -> float:
+    return float(v[0] if isinstance(v, list) else v)
+
+
+def vec(v) -> np.ndarray:
+    """['uniform', ['1', '2', '3']] or [['1','2','3']] -> array."""
+    inner = [x for x in v if isinstance(x, list)][0]
+    return np.array([float(x) for x in inner])
+
+
+# --- jobs ---------------------------------------------------------------------------------------
+def free_stream() -> FlowState:
+    a = math.sqrt(GAMMA * R_GAS * T_INF)
+    return FlowState(mach=M_INF, velocity=M_INF * a, p=P_INF, T=T_INF, rho=P_INF / (R_GAS * T_INF),
+                     gamma=GAMMA, gas_constant=R_GAS)
+
+
+def make_job(case_dir: Path, mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1, spc=20,
+             settings=None, chord=1.0, span=0.05, processes=1) -> CaseJob:
+    flow = free_stream()
+    omega = omega_from_reduced_frequency(k, flow.velocity, chord)
+    kin = Kinematics.for_mode(mode, math.radians(alpha0_deg), math.radians(amp_deg), omega, flow.velocity)
+    times = time_levels(omega, cycles, spc) if mode != "steady" else np.zeros(0)
+    return CaseJob(name=f"{mode}_a{alpha0_deg:g}", mode=mode, alpha0=math.radians(alpha0_deg),
+                   case_dir=Path(case_dir), mesh=mesh, flow=flow, reference_length=chord,
+                   reference_area=chord * span, moment_reference=(0.25 * chord, 0.0, 0.0), kinematics=kin,
+                   times=times, solver_settings=settings or {}, processes=processes)
+
+
+def fake_mesh(span=0.05):
+    return SimpleNamespace(msh="/nonexistent/mesh.msh", su2=None, symmetry_factor=1.0, span=span)
+
+
+def render(tmp_path: Path, job: CaseJob, stage: str) -> Path:
+    return OpenFOAMAdapter().render_stage(job, stage, PATCHES)
+
+
+# --- template round trips -------------------------------------------------------------------------
+def test_registered():
+    assert REGISTRY["openfoam"] is OpenFOAMAdapter
+    with pytest.raises(Exception):
+        OpenFOAMSettings(nonsense=1)
+
+
+def test_control_dict_round_trip(tmp_path):
+    job = make_job(tmp_path, fake_mesh(), mode="pitch", cycles=2, spc=16)
+    case = render(tmp_path, job, "motion")
+    d = parse_foam((case / "system/controlDict").read_text())
+    assert d["application"] == ["rhoPimpleFoam"]
+    assert num(d["endTime"]) == pytest.approx(job.times[-1], rel=1e-15)
+    assert num(d["deltaT"]) == pytest.approx(job.dt, rel=1e-15)
+    assert d["adjustTimeStep"] == ["no"]
+    fo = d["functions"]["forces"]
+    assert fo["type"] == ["forces"] and fo["patches"] == [["wall"]]
+    assert np.allclose(vec(fo["CofR"]), job.moment_reference)
+    assert num(fo["pRef"]) == pytest.approx(job.flow.p, rel=1e-15)
+    init = parse_foam((render(tmp_path, job, "init") / "system/controlDict").read_text())
+    assert num(init["endTime"]) == OpenFOAMSettings().init_iterations
+
+
+def test_central_control_dict(tmp_path):
+    job = make_job(tmp_path, fake_mesh(), settings={"solver": "rhoCentralDyMFoam", "max_co": 0.3})
+    d = parse_foam((render(tmp_path, job, "motion") / "system/controlDict").read_text())
+    assert d["application"] == ["rhoCentralDyMFoam"] and d["adjustTimeStep"] == ["yes"]
+    assert num(d["maxCo"]) == 0.3 and num(d["maxDeltaT"]) == pytest.approx(job.dt)
+    init = parse_foam((render(tmp_path, job, "init") / "system/controlDict").read_text())
+    assert init["application"] == ["rhoCentralFoam"]
+    fvs = parse_foam((tmp_path / "motion/system/fvSchemes").read_text())
+    assert fvs["fluxScheme"] == ["Kurganov"]
+
+
+def test_thermo_round_trip(tmp_path):
+    job = make_job(tmp_path, fake_mesh())
+    d = parse_foam((render(tmp_path, job, "init") / "constant/thermophysicalProperties").read_text())
+    mix = d["mixture"]
+    R = 8314.47 / num(mix["specie"]["molWeight"])
+    cp = num(mix["thermodynamics"]["Cp"])
+    assert R == pytest.approx(R_GAS, rel=1e-12)
+    assert cp / (cp - R) == pytest.approx(GAMMA, rel=1e-12)
+    assert num(mix["transport"]["mu"]) == 0.0
+    assert d["thermoType"]["type"] == ["hePsiThermo"]
+
+
+def test_fields_round_trip(tmp_path):
+    job = make_job(tmp_path, fake_mesh(), alpha0_deg=3.0)
+    case = render(tmp_path, job, "motion")
+    U = parse_foam((case / "0/U").read_text())
+    assert np.allclose(vec(U["internalField"]), job.free_stream_velocity, rtol=1e-15)
+    bf = U["boundaryField"]
+    assert bf["wall"]["type"] == ["movingWallVelocity"]
+    assert bf["symmetry"]["type"] == ["empty"]
+    assert np.allclose(vec(bf["farfield"]["freestreamValue"]), job.free_stream_velocity)
+    p = parse_foam((case / "0/p").read_text())
+    assert num(p["internalField"][1:]) == pytest.approx(P_INF)
+    assert p["boundaryField"]["farfield"]["supersonic"] == ["true"]
+    T = parse_foam((case / "0/T").read_text())
+    assert num(T["boundaryField"]["farfield"]["inletValue"][1:]) == pytest.approx(T_INF)
+    # the velocity of the free stream is the one of the flow state: |U| = M a
+    assert np.linalg.norm(vec(U["internalField"])) == pytest.approx(M_INF * math.sqrt(GAMMA * R_GAS * T_INF))
+
+
+def test_fv_solution_and_decompose_round_trip(tmp_path):
+    job = make_job(tmp_path, fake_mesh(), settings={"n_outer_correctors": 7, "np": 6})
+    case = render(tmp_path, job, "motion")
+    d = parse_foam((case / "system/fvSolution").read_text())
+    assert num(d["PIMPLE"]["nOuterCorrectors"]) == 7 and d["PIMPLE"]["transonic"] == ["yes"]
+    assert "outerCorrectorResidualControl" in d["PIMPLE"]
+    dec = parse_foam((case / "system/decomposeParDict").read_text())
+    assert num(dec["numberOfSubdomains"]) == 6 and dec["method"] == ["hierarchical"]
+    n = [int(x) for x in dec["hierarchicalCoeffs"]["n"][0]]
+    assert np.prod(n) == 6 and n[1] == 1  # 2-D: never split across the one-cell span
+    init = parse_foam((render(tmp_path, job, "init") / "system/fvSchemes").read_text())
+    assert init["ddtSchemes"]["default"] == ["localEuler"]
+    assert parse_foam((case / "system/fvSchemes").read_text())["ddtSchemes"]["default"] == ["backward"]
+
+
+@pytest.mark.parametrize("mode", ["pitch", "plunge", "flap"])
+def test_motion_table_round_trip(tmp_path, mode):
+    job = make_job(tmp_path, fake_mesh(), mode=mode, alpha0_deg=5.0, amp_deg=2.0, spc=12)
+    case = render(tmp_path, job, "motion")
+    dm = parse_foam((case / "constant/dynamicMeshDict").read_text())
+    assert dm["solidBodyMotionFunction"] == ["tabulated6DoFMotion"]
+    assert np.allclose(vec(dm["tabulated6DoFMotionCoeffs"]["CofG"]), job.moment_reference)
+    text = (case / "constant/motion6DoF.dat").read_text()
+    rows = re.findall(r"^\(([-+\deE.]+) \(\(([^)]*)\) \(([^)]*)\)\)\)$", text, flags=re.M)
+    table = job.kinematics.table(job.times)
+    assert len(rows) == len(table)
+    t = np.array([float(r[0]) for r in rows])
+    d = np.array([[float(x) for x in r[1].split()] for r in rows])
+    rot = np.array([[float(x) for x in r[2].split()] for r in rows])
+    assert np.allclose(t, table.time, rtol=1e-15, atol=0)
+    assert np.allclose(d, table[["dx", "dy", "dz"]].to_numpy(), rtol=1e-14, atol=1e-300)
+    assert np.allclose(np.radians(rot[:, 1]), table.theta, rtol=1e-14, atol=1e-300)
+    assert np.all(rot[:, [0, 2]] == 0)
+    if mode == "pitch":
+        assert np.all(d == 0)
+    else:
+        assert np.abs(d).max() > 0
+
+
+def test_static_dynamic_mesh_dict(tmp_path):
+    job = make_job(tmp_path, fake_mesh(), mode="steady")
+    d = parse_foam((render(tmp_path, job, "init") / "constant/dynamicMeshDict").read_text())
+    assert d["dynamicFvMesh"] == ["staticFvMesh"]
+
+
+def test_boundary_retype(tmp_path):
+    text = """FoamFile { version 2.0; format ascii; class polyBoundaryMesh; object boundary; }
+3
+(
+    symmetry
+    {
+        type            patch;
+        physicalType    patch;
+        nFaces          10;
+        startFace       5;
+    }
+    wall
+    {
+        type            patch;
+        physicalType    patch;
+        nFaces          4;
+        startFace       15;
+    }
+    farfield { type patch; nFaces 2; startFace 19; }
+)
+"""
+    f = tmp_path / "boundary"
+    f.write_text(text)
+    retype_patches(f, {"symmetry": "empty", "wall": "wall"})
+    b = parse_boundary(f.read_text())
+    assert b["symmetry"]["type"] == "empty" and "physicalType" not in b["symmetry"]
+    assert b["wall"]["type"] == "wall" and b["wall"]["nFaces"] == "4"
+    assert b["farfield"]["type"] == "patch"
+    with pytest.raises(Exception):
+        retype_patches(f, {"nosuch": "wall"})
+
+
+def test_patch_kinds_3d():
+    ad = OpenFOAMAdapter()
+    job = make_job(Path("/tmp/x"), SimpleNamespace(msh="", su2=None, symmetry_factor=2.0, span=None))
+    assert ad.patch_kinds(job, ["symmetry", "wall"]) == {"symmetry": "symmetryPlane", "wall": "wall"}
+    assert ad.patch_kinds(make_job(Path("/tmp/x"), fake_mesh()), ["symmetry"]) == {"symmetry": "empty"}
+
+
+def test_body_coefficients_convention():
+    """A pure normal force in body axes at theta, moment about the moved pivot."""
+    job = make_job(Path("/tmp/x"), fake_mesh(), mode="flap", amp_deg=10.0, spc=8)
+    t = job.times[1:3]
+    k = job.kinematics
+    th, h = k.theta(t), k.h(t)
+    qS = job.flow.dynamic_pressure * job.reference_area
+    F, M0 = [], []
+    for i in range(len(t)):
+        fb = np.array([0.0, 0.0, 2.0 * qS])  # CN = 2 in body axes
+        R = np.array([[math.cos(th[i]), 0, math.sin(th[i])], [0, 1, 0], [-math.sin(th[i]), 0, math.cos(th[i])]])
+        f = R @ fb
+        m_pivot = np.array([0.0, -0.1 * qS * job.reference_length, 0.0])  # nose-down, in body axes = inertial
+        d = h[i] * k.normal
+        F.append(f)
+        M0.append(R @ m_pivot + np.cross(d, f))  # moment about the t = 0 pivot
+    c = body_coefficients(job, t, np.array(F), np.array(M0))
+    assert np.allclose(c.CN, 2.0) and np.allclose(c.CA, 0.0, atol=1e-12)
+    assert np.allclose(c.Cm, -0.1)
+
+
+def test_read_foam_table(tmp_path):
+    f = tmp_path / "force.dat"
+    f.write_text("# Force\n# Time (total_x total_y total_z) (pressure_x pressure_y pressure_z)\n"
+                 "1\t(1 2 3)\t(1 2 3)\t(0 0 0)\n2\t(4 5 6)\t(4 5 6)\t(0 0 0)\n")
+    a = read_foam_table(f)
+    assert a.shape == (2, 10) and a[1, 3] == 6
+
+
+# --- real runs ------------------------------------------------------------------------------------
+def require_openfoam():
+    ok, info = OpenFOAMAdapter().available()
+    if not ok:
+        if os.environ.get("CI"):
+            pytest.fail(f"OpenFOAM must be installed in CI: {info}")
+        pytest.skip(info)
+    return info
+
+
+def tiny_plate_mesh(tmp_path: Path):
+    """fosc's own 2-D plate mesh at level "tiny" (chord 1, 1.5 % double wedge, one cell in y)."""
+    from fosc.mesh import build_mesh
+
+    return build_mesh("plate", {}, "tiny", tmp_path / "study")
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_openfoam_plate_steady_and_pitch(tmp_path):
+    version = require_openfoam()
+    assert "1912" in version or "OpenFOAM" in version
+    mesh = tiny_plate_mesh(tmp_path)
+    ad = OpenFOAMAdapter()
+    # steady, alpha0 = 1 deg: CN_alpha from linear theory 4/beta = 2.373 per rad
+    job = make_job(tmp_path / "steady", mesh, mode="steady", alpha0_deg=1.0, span=mesh.span,
+                   settings={"init_iterations": 250})
+    raw = ad.run(job)
+    assert raw.complete and raw.solver_version == version
+    cols = {"time", "Cm", "CN", "CA", "CY", "Cl", "Cn", "res_final", "inner_iters"}
+    assert cols <= set(raw.data.columns)
+    last = raw.data.iloc[-20:]
+    cn_alpha = last.CN.mean() / math.radians(1.0)
+    cm_alpha = last.Cm.mean() / math.radians(1.0)
+    assert cn_alpha == pytest.approx(4 / BETA, rel=0.12), cn_alpha
+    assert cm_alpha == pytest.approx(4 / BETA * (0.25 - 0.5), rel=0.15), cm_alpha
+    assert last.CN.std() < 0.01 * abs(last.CN.mean())  # converged
+    assert 0 < last.CA.mean() < 0.01  # wave drag of the 1.5 % wedge, small and positive
+
+    # pitching about the quarter chord, parallel (2 processes): a quarter cycle at 40 steps per cycle
+    steps = []
+    job = make_job(tmp_path / "pitch", mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1, spc=40,
+                   span=mesh.span, processes=2, settings={"init_iterations": 150, "n_outer_correctors": 4})
+    job.times = job.times[:11]
+    raw = ad.run(job, progress=lambda i, n, r: steps.append((i, n)))
+    d = raw.data
+    assert raw.complete, raw.message
+    assert cols <= set(d.columns)
+    assert len(d) == 10 and np.allclose(d.time, job.times[1:], rtol=1e-9)
+    assert steps[-1] == (10, 10)
+    assert d.inner_iters.between(1, 4).all() and np.isfinite(d.res_final).all()
+    # quasi-steady: CN follows alpha = A sin(wt) (phase lag below a few degrees at k = 0.05)
+    alpha = job.kinematics.alpha(d.time.to_numpy())
+    cn_alpha = np.polyfit(alpha, d.CN.to_numpy(), 1)[0]
+    assert cn_alpha == pytest.approx(4 / BETA, rel=0.15), cn_alpha
+    assert np.all(np.sign(d.Cm.iloc[3:]) == -1)  # nose-down moment as alpha grows (pivot ahead of centre)
+    assert (tmp_path / "pitch" / "motion" / "processor0").is_dir()

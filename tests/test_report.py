@@ -1,0 +1,56 @@
+"""Report: plots and summary.md for a small synthetic study (issue 2)."""
+import math
+
+import pytest
+
+from fosc.errors import FoscError
+from fosc.fit import synthetic_history
+from fosc.history import write_history
+from fosc.report import make_report
+
+D = dict(Cm0=0.01, Cm_alpha=-16.5, Cm_alphadot=-68.7, Cmq=-200.0, CN0=0.1, CN_alpha=22.0, CA0=0.45)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("study")
+    res = root / "results"
+    for a, modes in ((0, ("steady", "pitch", "plunge", "flap")), (20, ("pitch", "plunge"))):
+        for m in modes:
+            data, attrs = synthetic_history(m, math.radians(a), D, cycles=3, steps_per_cycle=60, noise=0.01, seed=a)
+            write_history(res / f"{attrs['case']}.h5", data, attrs, True, "complete")
+    return root
+
+
+def test_issue2_report_writes_plots_and_summary(study):
+    ref = study / "ref.csv"
+    ref.write_text("alpha_deg,damping_sum,Cm_alpha,unknown_col\n0,-274,-18.8,1\n20,-250,,2\n")
+    summary = make_report(study / "results", study / "report", reference_csv=ref)
+    assert summary == study / "report" / "summary.md"
+    out = study / "report"
+    expected = ["derivatives.png", "cm0.png", "steady_a0_history.png"]
+    for case in ("pitch_a0", "plunge_a0", "flap_a0", "pitch_a20", "plunge_a20"):
+        expected += [f"{case}_history.png", f"{case}_loops.png"]
+    for name in expected:
+        p = out / name
+        assert p.exists(), name
+        assert p.stat().st_size > 10_000, name  # a real figure, not an empty canvas
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(out.glob("*.tmp*"))
+    text = summary.read_text()
+    assert len(text) > 1000
+    for name in expected:
+        assert f"]({name})" in text, name  # linked
+    assert "| 0 |" in text and "| 20 |" in text  # the derivative table
+    assert "-268.7" in text or "-268." in text
+    assert "Cmq" in text and "*" in text  # derived Cmq at 20 deg is marked
+    assert "unknown_col" in text  # unknown reference columns reported
+    assert not (study / "results" / "derivatives.csv").exists()  # the report does not write products
+
+
+def test_issue2_report_reference_needs_alpha(study, tmp_path):
+    bad = tmp_path / "ref.csv"
+    bad.write_text("alpha,damping_sum\n0,-274\n")
+    with pytest.raises(FoscError, match="alpha_deg"):
+        make_report(study / "results", tmp_path / "report", reference_csv=bad)
+    assert not (tmp_path / "report").exists()
