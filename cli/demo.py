@@ -34,8 +34,6 @@ def command(
                         "run `fosc doctor`; see solver.log in STUDY/cases/<case>/", exit_code=3)
     st = Study(Path(study))
     sep = separate(st.results)
-    for w in sep.warnings:
-        err(f"warning: {w}")
     typer.echo(format_table(sep))
     try:
         from fosc.report import make_report

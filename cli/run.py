@@ -69,7 +69,13 @@ def print_fit(path) -> None:
     except Exception as exc:  # noqa: BLE001 - the run itself succeeded
         typer.echo(f"  (no fit: {exc})", err=True)
         return
-    terms = ", ".join(f"{k} = {v:.4g}" for k, v in fit.coefficients.items() if k.startswith("Cm"))
+    try:
+        from fosc.fit import REGRESSORS
+
+        names = REGRESSORS[fit.mode][1]
+    except (ImportError, KeyError, IndexError):
+        names = [k for k in fit.coefficients if k.startswith("Cm") or k == "damping_sum"]
+    terms = ", ".join(f"{k} = {fit.coefficients[k]:.4g}" for k in names if k in fit.coefficients)
     typer.echo(f"  fit over {fit.n_cycles} cycle(s): {terms}  (R^2 {fit.r2:.4f})")
     for w in fit.warnings:
         typer.echo(f"  warning: {w}", err=True)

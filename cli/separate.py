@@ -25,10 +25,6 @@ def command(
 
     results = results_dir_of(directory if directory is not None else Path(study))
     result = separate(results)
-    for w in result.warnings:
-        err(f"warning: {w}")
     for p in result.skipped:
-        err(f"skipped (incomplete): {p}")
-    typer.echo(format_table(result))
-    for name, path in result.files.items():
-        typer.echo(f"{name}: {path}")
+        err(f"skipped (incomplete history): {p}")
+    typer.echo(format_table(result))  # includes the warnings and the files written

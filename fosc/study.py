@@ -238,6 +238,22 @@ def _write_case_json(job, spec: CaseSpec, extra: dict[str, Any]) -> None:
     write_atomic(job.case_dir / "case.json", json.dumps(info, indent=2, default=float) + "\n")
 
 
+def _write_partial_from_csv(job, spec: CaseSpec, hist_path: Path, started: str, reason: str) -> None:
+    """After an interrupt: whatever the solver flushed to history.csv, as an incomplete history."""
+    from fosc.history import write_history
+
+    csv = job.case_dir / "history.csv"
+    try:
+        data = pd.read_csv(csv) if csv.exists() and csv.stat().st_size else pd.DataFrame()
+        if len(data) and "Cm" in data:
+            attrs = history_attrs(spec, job, "", started, _utc_now())
+            write_history(hist_path, merge_history(job, data), attrs, complete=False,
+                          status=f"incomplete: {reason}")
+        _write_case_json(job, spec, {"started": started, "status": f"incomplete: {reason}"})
+    except Exception:  # noqa: BLE001 - never mask the interrupt itself
+        pass
+
+
 def completed_history(path: Path) -> bool:
     if not path.exists():
         return False
@@ -285,6 +301,9 @@ def run_case(spec: CaseSpec, mode: str, alpha0_deg: float, study_dir: Path | str
         _write_case_json(job, spec, {"started": started, "finished": finished,
                                      "status": f"incomplete: {reason}", "history": str(hist_path)})
         raise
+    except KeyboardInterrupt:
+        _write_partial_from_csv(job, spec, hist_path, started, "interrupted")
+        raise
     finished = _utc_now()
     if raw.data is None or not len(raw.data) or "Cm" not in raw.data:
         _write_case_json(job, spec, {"started": started, "finished": finished,
@@ -327,6 +346,10 @@ def plan_sweep(spec: CaseSpec, alphas: Sequence[float], modes: Sequence[str],
         raise FoscError("--alphas: no angle of attack given", "e.g. --alphas 0,10,20")
     if not modes:
         raise FoscError("--modes: no mode given", f"e.g. --modes pitch,plunge,flap (allowed: {', '.join(MODES)})")
+    bad = [m for m in modes if m not in MODES]
+    if bad:
+        raise FoscError(f"--modes: unknown mode {bad[0]!r} (allowed: {', '.join(MODES)})",
+                        "e.g. --modes pitch,plunge,flap")
     specs, seen = [], set()
     for alpha in alphas:
         for mode in modes:

@@ -46,9 +46,11 @@ class OpenFOAMSettings(BaseModel):
     """[solver.settings] of a case spec when solver = "openfoam"."""
 
     model_config = ConfigDict(extra="forbid")
+    #: rhoCentralDyMFoam: explicit central-upwind (Kurganov), sub-steps at max_co, forces resampled
+    #: onto fosc's time levels; reproduces the thin-plate damping (docs/openfoam.md).
     #: rhoPimpleFoam: implicit, pressure-based (transonic), one time step per fosc time level;
-    #: rhoCentralDyMFoam: explicit central-upwind (Kurganov), sub-steps at max_co, resampled
-    solver: Literal["rhoPimpleFoam", "rhoCentralDyMFoam"] = "rhoPimpleFoam"
+    #: fast, right static derivatives, but its damping derivatives were far off (docs/openfoam.md).
+    solver: Literal["rhoCentralDyMFoam", "rhoPimpleFoam"] = "rhoCentralDyMFoam"
     # steady initial state
     init_iterations: int = Field(400, ge=1, description="rhoPimpleFoam: local-time-stepping iterations")
     init_max_co: float = Field(2.0, gt=0, description="rhoPimpleFoam: Courant number of the local time step")
@@ -67,6 +69,9 @@ class OpenFOAMSettings(BaseModel):
     # MPI
     np: int | None = Field(None, ge=1, description="MPI processes (default: the job's processes)")
     decompose_method: Literal["simple", "hierarchical"] = "hierarchical"
+    #: farfield: "fixed" = U, p, T of the free stream (exact for a supersonic farfield ahead of the
+    #: body's Mach waves); "freestream" = freestreamVelocity/freestreamPressure (in/outflow switching)
+    farfield: Literal["auto", "fixed", "freestream"] = "auto"
     #: 2-D one-cell-thick meshes get `empty` on the symmetry faces: None = decide from the mesh
     two_d: bool | None = None
 
@@ -245,13 +250,16 @@ class _LogParser:
         self.rows: list[dict[str, float]] = []
         self.cur: dict[str, float] | None = None
         self.errors: list[str] = []
+        self.last_step = -1
 
     def _close(self) -> None:
         if self.cur is not None:
             self.rows.append(self.cur)
-            if self.progress is not None:
+            step = self.to_step(self.cur["time"])
+            if self.progress is not None and step != self.last_step:  # explicit sub-steps: once per level
                 res = self.cur["res_final"]
-                self.progress(self.to_step(self.cur["time"]), self.total, res if res == res else 0.0)
+                self.progress(step, self.total, res if res == res else 0.0)
+            self.last_step = step
         self.cur = None
 
     def __call__(self, line: str) -> None:
@@ -363,6 +371,7 @@ class OpenFOAMAdapter(SolverAdapter):
             wall_patches=[n for n, k in patches.items() if k == "wall"],
             u_inf=[float(x) for x in job.free_stream_velocity],
             cp=fl.gamma * fl.gas_constant / (fl.gamma - 1.0), mol_weight=OPENFOAM_RR / fl.gas_constant,
+            farfield_fixed=(s.farfield == "fixed" or (s.farfield == "auto" and fl.mach > 1.0)),
             np=np_, split=_split(np_, self.is_two_d(job)), moving=False, lts=False,
             n_outer=1, ddt_scheme=s.ddt_scheme, adjust_time_step=False, max_co=s.max_co, purge_write=0,
         )

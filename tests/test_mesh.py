@@ -141,6 +141,17 @@ def test_anf_wall_geometry(meshes):
     assert exact / D**2 == pytest.approx(0.5 * (4.524 + 22.506 + 0.785 + fins), rel=0.003)
 
 
+def test_anf_fluid_volume(meshes):
+    """Sum of tet volumes = half cylinder domain - half body (faceting loses ~1 % on tiny)."""
+    m = meshio.read(meshes["anf"].msh)
+    t = m.get_cells_type("tetra")
+    vol = _triple(m.points, t[:, 1], t[:, 2], t[:, 3], t[:, 0]).sum() / 6 / D**3
+    xs = 0.5 / math.tan(math.radians(10))
+    body = math.pi * 0.25 * xs / 3 + math.pi * 0.25 * (10 - xs) + 4 * 0.08 * 1.0 * 1.0
+    exact = math.pi * 8**2 * (3 + 10 + 4) / 2 - body / 2
+    assert abs(vol / exact - 1) < 0.025, (vol, exact)
+
+
 def test_plate_and_cone_wall_geometry(meshes):
     pts, area = _wall_points_area(meshes["plate"])
     lo, hi = pts.min(0), pts.max(0)

@@ -116,7 +116,7 @@ def test_registered():
 
 
 def test_control_dict_round_trip(tmp_path):
-    job = make_job(tmp_path, fake_mesh(), mode="pitch", cycles=2, spc=16)
+    job = make_job(tmp_path, fake_mesh(), mode="pitch", cycles=2, spc=16, settings={"solver": "rhoPimpleFoam"})
     case = render(tmp_path, job, "motion")
     d = parse_foam((case / "system/controlDict").read_text())
     assert d["application"] == ["rhoPimpleFoam"]
@@ -162,9 +162,17 @@ def test_fields_round_trip(tmp_path):
     bf = U["boundaryField"]
     assert bf["wall"]["type"] == ["movingWallVelocity"]
     assert bf["symmetry"]["type"] == ["empty"]
-    assert np.allclose(vec(bf["farfield"]["freestreamValue"]), job.free_stream_velocity)
+    # supersonic: the farfield is fixed at the free stream by default
+    assert bf["farfield"]["type"] == ["fixedValue"]
+    assert np.allclose(vec(bf["farfield"]["value"]), job.free_stream_velocity)
     p = parse_foam((case / "0/p").read_text())
     assert num(p["internalField"][1:]) == pytest.approx(P_INF)
+    assert num(p["boundaryField"]["farfield"]["value"][1:]) == pytest.approx(P_INF)
+    job.solver_settings = {"farfield": "freestream"}
+    case = render(tmp_path, job, "motion")
+    U = parse_foam((case / "0/U").read_text())
+    assert np.allclose(vec(U["boundaryField"]["farfield"]["freestreamValue"]), job.free_stream_velocity)
+    p = parse_foam((case / "0/p").read_text())
     assert p["boundaryField"]["farfield"]["supersonic"] == ["true"]
     T = parse_foam((case / "0/T").read_text())
     assert num(T["boundaryField"]["farfield"]["inletValue"][1:]) == pytest.approx(T_INF)
@@ -173,7 +181,7 @@ def test_fields_round_trip(tmp_path):
 
 
 def test_fv_solution_and_decompose_round_trip(tmp_path):
-    job = make_job(tmp_path, fake_mesh(), settings={"n_outer_correctors": 7, "np": 6})
+    job = make_job(tmp_path, fake_mesh(), settings={"n_outer_correctors": 7, "np": 6, "solver": "rhoPimpleFoam"})
     case = render(tmp_path, job, "motion")
     d = parse_foam((case / "system/fvSolution").read_text())
     assert num(d["PIMPLE"]["nOuterCorrectors"]) == 7 and d["PIMPLE"]["transonic"] == ["yes"]
@@ -311,7 +319,7 @@ def test_openfoam_plate_steady_and_pitch(tmp_path):
     ad = OpenFOAMAdapter()
     # steady, alpha0 = 1 deg: CN_alpha from linear theory 4/beta = 2.373 per rad
     job = make_job(tmp_path / "steady", mesh, mode="steady", alpha0_deg=1.0, span=mesh.span,
-                   settings={"init_iterations": 250})
+                   settings={"solver": "rhoPimpleFoam", "init_iterations": 250})
     raw = ad.run(job)
     assert raw.complete and raw.solver_version == version
     cols = {"time", "Cm", "CN", "CA", "CY", "Cl", "Cn", "res_final", "inner_iters"}
@@ -324,21 +332,22 @@ def test_openfoam_plate_steady_and_pitch(tmp_path):
     assert last.CN.std() < 0.01 * abs(last.CN.mean())  # converged
     assert 0 < last.CA.mean() < 0.01  # wave drag of the 1.5 % wedge, small and positive
 
-    # pitching about the quarter chord, parallel (2 processes): a quarter cycle at 40 steps per cycle
+    # pitching about the quarter chord with the default rhoCentralDyMFoam, parallel (2 processes):
+    # a quarter cycle at 24 steps per cycle, from a steady start of 4 chord transits
     steps = []
-    job = make_job(tmp_path / "pitch", mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1, spc=40,
-                   span=mesh.span, processes=2, settings={"init_iterations": 150, "n_outer_correctors": 4})
-    job.times = job.times[:11]
+    job = make_job(tmp_path / "pitch", mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1, spc=24,
+                   span=mesh.span, processes=2, settings={"init_chord_transits": 4.0})
+    job.times = job.times[:7]
     raw = ad.run(job, progress=lambda i, n, r: steps.append((i, n)))
     d = raw.data
     assert raw.complete, raw.message
     assert cols <= set(d.columns)
-    assert len(d) == 10 and np.allclose(d.time, job.times[1:], rtol=1e-9)
-    assert steps[-1] == (10, 10)
-    assert d.inner_iters.between(1, 4).all() and np.isfinite(d.res_final).all()
+    assert len(d) == 6 and np.allclose(d.time, job.times[1:], rtol=1e-9)
+    assert steps[-1] == (6, 6)
+    assert (d.inner_iters >= 1).all()  # explicit sub-steps per time level
     # quasi-steady: CN follows alpha = A sin(wt) (phase lag below a few degrees at k = 0.05)
     alpha = job.kinematics.alpha(d.time.to_numpy())
     cn_alpha = np.polyfit(alpha, d.CN.to_numpy(), 1)[0]
     assert cn_alpha == pytest.approx(4 / BETA, rel=0.15), cn_alpha
-    assert np.all(np.sign(d.Cm.iloc[3:]) == -1)  # nose-down moment as alpha grows (pivot ahead of centre)
+    assert np.all(np.sign(d.Cm.iloc[1:]) == -1)  # nose-down moment as alpha grows (pivot ahead of centre)
     assert (tmp_path / "pitch" / "motion" / "processor0").is_dir()

@@ -14,7 +14,6 @@ and ``mesh.json`` (inputs, hash, statistics). A finished directory is reused unl
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import time
 from dataclasses import dataclass, field

@@ -11,7 +11,7 @@ import uuid
 from pathlib import Path
 
 #: bump when a change in fosc.mesh changes the meshes it produces (invalidates every cache entry)
-MESH_MODULE_VERSION = "1"
+MESH_MODULE_VERSION = "2"
 
 
 def canonical_json(obj) -> str:

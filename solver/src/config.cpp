@@ -104,6 +104,11 @@ Config read_config(const std::string& path) {
       c.flux = val;
     } else if (key == "extrapolate") I(c.extrapolate);
     else if (key == "lusgs_omega") D(c.lusgs_omega);
+    else if (key == "gradient") {
+      if (val == "least_squares") c.gradient = 0;
+      else if (val == "green_gauss") c.gradient = 1;
+      else throw FoscError(2, "config key 'gradient': '" + val + "' (least_squares or green_gauss)");
+    }
     else throw FoscError(2, "unknown config key '" + key + "' (line " + std::to_string(lineno) + ")");
   }
   // validation

@@ -43,7 +43,8 @@ struct Config {
   std::string initial_solution;
   std::string flux = "hllc";
   double lusgs_omega = 1.5;  // LU-SGS diagonal over-relaxation (D = omega/2 sum lambda A + V/dtau)
-  int extrapolate = 1;  // initial guess of a physical step: 1 = linear extrapolation
+  int gradient = 1;  // 0 least squares, 1 green_gauss
+  int extrapolate = 0;  // initial guess of a physical step: 1 = linear extrapolation
   std::set<std::string> given;
 };
 Config read_config(const std::string& path);
@@ -72,6 +73,7 @@ struct Mesh {
 // Reads the SU2 mesh and builds everything geometric. pivot: for the rigid-rotation grid flux.
 Mesh build_mesh(const std::string& path, const double pivot[3]);
 void set_marker_bcs(Mesh& m, const Config& cfg);
+void set_gradient_weights(Mesh& m, int method);  // 0 least squares, 1 Green-Gauss
 
 struct MotionTable {
   std::vector<double> t, th, thd, d[3], v[3];

@@ -563,7 +563,26 @@ Mesh build_mesh(const std::string& path, const double pivot[3]) {
     }
     // rows are filled in increasing face order because faces are visited in order
   }
-  // ---- least-squares weights (unweighted; boundary faces add the mirror point with zero difference)
+  set_gradient_weights(m, 0);
+  return m;
+}
+
+
+void set_gradient_weights(Mesh& m, int method) {
+  const int ne = m.ncell;
+  m.hf_w.assign(3 * (size_t)m.hf_start[ne], 0.0);
+  if (method == 1) {
+    // Green-Gauss with face value = mean of the two cells: grad = 1/V sum 0.5 (phi_j - phi_c) n A
+    for (int c = 0; c < ne; ++c)
+      for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
+        int j = m.hf_nb[h], f = m.hf_face[h];
+        if (j < 0) continue;
+        double s = (j > c ? 0.5 : -0.5) * m.fA[f] / m.vol[c];
+        for (int d = 0; d < 3; ++d) m.hf_w[3 * h + d] = s * m.fn[3 * f + d];
+      }
+    return;
+  }
+  // least-squares weights (unweighted; boundary faces add the mirror point with zero difference)
   for (int c = 0; c < ne; ++c) {
     double M[6] = {0, 0, 0, 0, 0, 0};  // xx xy xz yy yz zz
     const double* xi = &m.xc[3 * c];
@@ -598,7 +617,6 @@ Mesh build_mesh(const std::string& path, const double pivot[3]) {
       m.hf_w[3 * h + 2] = inv * (i02 * dx[0] + i12 * dx[1] + i22 * dx[2]);
     }
   }
-  return m;
 }
 
 void set_marker_bcs(Mesh& m, const Config& cfg) {

@@ -261,6 +261,7 @@ int run_solver(const Config& cfg) {
   double t0 = now();
   Mesh mesh = build_mesh(cfg.mesh, cfg.moment);
   set_marker_bcs(mesh, cfg);
+  set_gradient_weights(mesh, cfg.gradient);
   const int n = mesh.ncell;
   std::printf("fosc-solver %s: %d cells, %d interior faces, %d boundary faces, %d blocks, %d threads, mesh %.2f s\n",
               FOSC_VERSION, n, mesh.nface, mesh.nbface, (int)mesh.block_start.size() - 1, omp_get_max_threads(),
@@ -493,6 +494,7 @@ int run_bench(const std::string& input, int nrep, int threads) {
     for (auto& name : mesh.marker_names) cfg.bc[name] = "farfield";
   }
   set_marker_bcs(mesh, cfg);
+  set_gradient_weights(mesh, cfg.gradient);
   Solver S(mesh, cfg);
   const int n = mesh.ncell;
   std::vector<double> U(5 * (size_t)n), dU(5 * (size_t)n), rhs(5 * (size_t)n), D(n);

@@ -1,0 +1,154 @@
+"""`make bench`: speed and memory of the bundled solver (and OpenFOAM on the same mesh).
+
+1. residual throughput of the second-order scheme on ANF meshes of 10^4..10^6 cells;
+2. time to answer: ANF alpha 0 pitching, the cheapest time resolution whose damping sum is
+   within 1 % of the fully resolved one (200 steps per cycle, 3 cycles, as the reference work);
+3. peak memory per cell;
+4. (issue 4) OpenFOAM on the same coarse mesh, same case: wall time and damping sum, as ratios.
+
+Results accumulate in docs/bench/results.json (resumable) and are written up in
+docs/performance.md. Usage: python benchmarks/bench.py [--only throughput|tta|openfoam] [--force]
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+from pathlib import Path
+
+from common import REPO, Store, fosc, say
+
+RUNS = REPO / "bench-runs"
+STORE = REPO / "docs" / "bench" / "results.json"
+ANF = str(REPO / "cases" / "anf.toml")
+TTA_SETTINGS = [(200, 3), (100, 3), (50, 3), (50, 2), (25, 2), (16, 2)]  # (steps per cycle, cycles)
+
+
+def solver_exe() -> Path:
+    from fosc.solver_adapters.bundled import solver_binary
+
+    return solver_binary()
+
+
+def anf_mesh(level: str):
+    from fosc.mesh import build_mesh
+
+    return build_mesh("anf", {}, level, RUNS)
+
+
+def throughput(store: Store, levels=("tiny", "coarse", "medium", "fine", "xfine")) -> None:
+    for level in levels:
+        for threads in (1, 2):
+            key = f"throughput/{level}/t{threads}"
+            if store.has(key):
+                continue
+            try:
+                mesh = anf_mesh(level)
+            except Exception as exc:  # noqa: BLE001 - a level the mesh module lacks
+                say(f"skip {level}: {exc}")
+                break
+            n = 20 if mesh.n_cells < 2e5 else 5
+            say(f"throughput {level} ({mesh.n_cells} cells), {threads} thread(s)")
+            out = subprocess.run([str(solver_exe()), "--bench", str(n), str(mesh.su2), "--threads", str(threads)],
+                                 capture_output=True, text=True, check=True).stdout
+            rec = {k: float(v) for k, v in re.findall(r"^(\w+) ([-+0-9.eE]+)$", out, re.M)}
+            rec["level"] = level
+            store.put(key, rec)
+
+
+def _damping(history: Path) -> dict:
+    from fosc.fit import fit_case
+    from fosc.history import read_history
+
+    h = read_history(history)
+    fit = fit_case(h)
+    import datetime as dt
+
+    wall = (dt.datetime.fromisoformat(h.attrs["finished"]) - dt.datetime.fromisoformat(h.attrs["started"])).total_seconds()
+    return {"damping_sum": fit.coefficients["damping_sum"], "Cm_alpha": fit.coefficients["Cm_alpha"],
+            "wall_s": wall, "r2": fit.r2}
+
+
+def time_to_answer(store: Store, level: str, solver: str = "bundled", settings=TTA_SETTINGS) -> None:
+    for steps, cycles in settings:
+        key = f"tta/{solver}/{level}/s{steps}c{cycles}"
+        if store.has(key):
+            continue
+        study = RUNS / f"tta-{solver}-{level}-s{steps}c{cycles}"
+        say(f"time to answer: {solver} {level} {steps} steps/cycle x {cycles} cycles")
+        try:
+            wall = fosc("run", "--case", ANF, "--mode", "pitch", "--alpha", "0", "--level", level,
+                        "--steps-per-cycle", str(steps), "--cycles", str(cycles), "--solver", solver,
+                        "--threads", "2", "--study", str(study), log=study / "bench.log")
+        except RuntimeError as exc:
+            say(f"failed: {exc}")
+            store.put(key, {"error": str(exc)[-2000:]})
+            continue
+        rec = _damping(study / "results" / "pitch_a0.h5")
+        rec.update(steps_per_cycle=steps, cycles=cycles, cli_wall_s=wall)
+        store.put(key, rec)
+        say(f"  damping sum {rec['damping_sum']:.2f}, Cm_alpha {rec['Cm_alpha']:.3f}, {rec['wall_s']:.0f} s")
+
+
+def write_report(store: Store) -> Path:
+    lines = ["# Performance of the bundled solver", "",
+             "Machine: 2 cores, 24 GiB. Produced by `make bench` (benchmarks/bench.py); raw numbers in",
+             "[bench/results.json](bench/results.json). Re-running resumes; `--force` re-measures.", ""]
+    rows = [(k, v) for k, v in sorted(store.data.items()) if k.startswith("throughput/")]
+    if rows:
+        lines += ["## Residual throughput (second order, Venkatakrishnan limiter, HLLC)", "",
+                  "Command: `fosc-solver --bench N study/meshes/.../mesh.su2 --threads T`.", "",
+                  "| mesh | cells | threads | cell residuals / s | inner iterations (residual + LU-SGS) cells / s | peak RSS per cell [B] |",
+                  "|---|---|---|---|---|---|"]
+        for k, v in rows:
+            lines.append(f"| ANF {v['level']} | {int(v['cells'])} | {int(v['threads'])} | {v['cell_residuals_per_second']:.3g} "
+                         f"| {v.get('inner_iterations_per_second', float('nan')):.3g} | {v['peak_rss_bytes_per_cell']:.0f} |")
+        lines.append("")
+    for solver in ("bundled", "openfoam"):
+        for level in ("coarse", "medium"):
+            rows = [(k, v) for k, v in store.data.items() if k.startswith(f"tta/{solver}/{level}/") and "error" not in v]
+            if not rows:
+                continue
+            rows.sort(key=lambda kv: (-kv[1]["steps_per_cycle"], -kv[1]["cycles"]))
+            ref = rows[0][1]
+            lines += [f"## Time to answer: {solver}, ANF {level}, alpha 0, pitching, 2 threads", "",
+                      f"Command: `fosc run --mode pitch --alpha 0 --level {level} --solver {solver} --steps-per-cycle S --cycles C`.",
+                      f"Reference: {ref['steps_per_cycle']} steps per cycle x {ref['cycles']} cycles, damping sum {ref['damping_sum']:.2f}.", "",
+                      "| steps/cycle | cycles | damping sum | error vs reference | Cm_alpha | wall [s] |", "|---|---|---|---|---|---|"]
+            best = None
+            for _, v in rows:
+                err = (v["damping_sum"] - ref["damping_sum"]) / ref["damping_sum"]
+                lines.append(f"| {v['steps_per_cycle']} | {v['cycles']} | {v['damping_sum']:.2f} | {100 * err:+.2f} % "
+                             f"| {v['Cm_alpha']:.3f} | {v['wall_s']:.0f} |")
+                if abs(err) <= 0.01 and (best is None or v["wall_s"] < best["wall_s"]):
+                    best = v
+            if best:
+                lines += ["", f"**Time to answer (within 1 % of the reference): {best['wall_s']:.0f} s** "
+                          f"({best['steps_per_cycle']} steps per cycle x {best['cycles']} cycles)."]
+            lines.append("")
+    out = REPO / "docs" / "performance.md"
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--only", choices=["throughput", "tta", "openfoam"], default=None)
+    ap.add_argument("--force", action="store_true")
+    ap.add_argument("--levels", default="coarse,medium")
+    args = ap.parse_args()
+    store = Store(STORE, force=args.force)
+    if args.only in (None, "throughput"):
+        throughput(store)
+        write_report(store)
+    if args.only in (None, "tta"):
+        for level in args.levels.split(","):
+            time_to_answer(store, level)
+            write_report(store)
+    if args.only in (None, "openfoam"):
+        time_to_answer(store, "coarse", solver="openfoam", settings=[(200, 3)])
+    say(f"wrote {write_report(store)}")
+
+
+if __name__ == "__main__":
+    main()
