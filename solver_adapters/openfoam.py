@@ -374,12 +374,14 @@ class OpenFOAMAdapter(SolverAdapter):
             farfield_fixed=(s.farfield == "fixed" or (s.farfield == "auto" and fl.mach > 1.0)),
             np=np_, split=_split(np_, self.is_two_d(job)), moving=False, lts=False,
             n_outer=1, ddt_scheme=s.ddt_scheme, adjust_time_step=False, max_co=s.max_co, purge_write=0,
+            write_control="timeStep",
         )
         if stage == "init":
             if central:
                 end = s.init_chord_transits * L / V
                 ctx.update(application="rhoCentralFoam", end_time=end, delta_t=1e-4 * L / V,
-                           adjust_time_step=True, max_delta_t=end, write_interval=1000000, purge_write=1)
+                           adjust_time_step=True, max_delta_t=end, write_control="adjustableRunTime",
+                           write_interval=end)
             else:
                 ctx.update(application="rhoPimpleFoam", end_time=float(s.init_iterations), delta_t=1.0,
                            max_delta_t=1.0, write_interval=s.init_iterations, lts=True, ddt_scheme="localEuler",
@@ -388,7 +390,8 @@ class OpenFOAMAdapter(SolverAdapter):
             end, dt = float(job.times[-1]), job.dt
             if central:
                 ctx.update(application="rhoCentralDyMFoam", end_time=end, delta_t=min(dt, 1e-3 * L / V),
-                           adjust_time_step=True, max_delta_t=dt, write_interval=1000000, moving=True)
+                           adjust_time_step=True, max_delta_t=dt, write_control="adjustableRunTime",
+                           write_interval=end, moving=True)
             else:
                 ctx.update(application="rhoPimpleFoam", end_time=end, delta_t=dt, max_delta_t=dt,
                            write_interval=len(job.times) - 1, moving=True, n_outer=s.n_outer_correctors)
@@ -498,7 +501,10 @@ class OpenFOAMAdapter(SolverAdapter):
         if not job.unsteady:
             return self._history(job, init, p_init.finish(), version, True, steady=True)
         # --- stage 2: the forced oscillation, from the steady state
-        last = _time_dirs(init)[-1][1]
+        last_t, last = _time_dirs(init)[-1]
+        if last_t <= 0:
+            raise SolverError(f"case {job.name}: the steady start wrote no solution in {init}",
+                              "this is a bug in the adapter's controlDict; please report it", exit_code=3)
         self._clean(motion)
         for f in FIELDS:
             shutil.copy2(last / f, motion / "0" / f)

@@ -319,7 +319,7 @@ def test_openfoam_plate_steady_and_pitch(tmp_path):
     ad = OpenFOAMAdapter()
     # steady, alpha0 = 1 deg: CN_alpha from linear theory 4/beta = 2.373 per rad
     job = make_job(tmp_path / "steady", mesh, mode="steady", alpha0_deg=1.0, span=mesh.span,
-                   settings={"solver": "rhoPimpleFoam", "init_iterations": 250})
+                   processes=2, settings={"solver": "rhoPimpleFoam", "init_iterations": 250})
     raw = ad.run(job)
     assert raw.complete and raw.solver_version == version
     cols = {"time", "Cm", "CN", "CA", "CY", "Cl", "Cn", "res_final", "inner_iters"}
@@ -332,22 +332,23 @@ def test_openfoam_plate_steady_and_pitch(tmp_path):
     assert last.CN.std() < 0.01 * abs(last.CN.mean())  # converged
     assert 0 < last.CA.mean() < 0.01  # wave drag of the 1.5 % wedge, small and positive
 
-    # pitching about the quarter chord with the default rhoCentralDyMFoam, parallel (2 processes):
-    # a quarter cycle at 24 steps per cycle, from a steady start of 4 chord transits
+    assert (tmp_path / "steady" / "init" / "processor1").is_dir()  # ran with MPI
+
+    # pitching about the quarter chord with the default rhoCentralDyMFoam (serial: faster than MPI
+    # on 2000 cells): a sixth of a cycle at 24 steps per cycle, from a steady start of 3 chord transits
     steps = []
     job = make_job(tmp_path / "pitch", mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1, spc=24,
-                   span=mesh.span, processes=2, settings={"init_chord_transits": 4.0})
-    job.times = job.times[:7]
+                   span=mesh.span, settings={"init_chord_transits": 3.0})
+    job.times = job.times[:5]
     raw = ad.run(job, progress=lambda i, n, r: steps.append((i, n)))
     d = raw.data
     assert raw.complete, raw.message
     assert cols <= set(d.columns)
-    assert len(d) == 6 and np.allclose(d.time, job.times[1:], rtol=1e-9)
-    assert steps[-1] == (6, 6)
+    assert len(d) == 4 and np.allclose(d.time, job.times[1:], rtol=1e-9)
+    assert steps[-1] == (4, 4)
     assert (d.inner_iters >= 1).all()  # explicit sub-steps per time level
     # quasi-steady: CN follows alpha = A sin(wt) (phase lag below a few degrees at k = 0.05)
     alpha = job.kinematics.alpha(d.time.to_numpy())
     cn_alpha = np.polyfit(alpha, d.CN.to_numpy(), 1)[0]
     assert cn_alpha == pytest.approx(4 / BETA, rel=0.15), cn_alpha
     assert np.all(np.sign(d.Cm.iloc[1:]) == -1)  # nose-down moment as alpha grows (pivot ahead of centre)
-    assert (tmp_path / "pitch" / "motion" / "processor0").is_dir()

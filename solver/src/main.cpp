@@ -5,6 +5,8 @@
 #include <new>
 #include <string>
 
+#include <unistd.h>
+
 #include "fosc.hpp"
 
 static void usage() {
@@ -15,6 +17,14 @@ static void usage() {
 }
 
 int main(int argc, char** argv) {
+  // libgomp spins for a long time in barriers by default, which is ruinous when the cores are
+  // shared with other processes. Its settings are read before main(), so re-execute once with a
+  // short spin count unless the user chose a wait policy.
+  if (!std::getenv("OMP_WAIT_POLICY") && !std::getenv("GOMP_SPINCOUNT") && !std::getenv("FOSC_REEXEC")) {
+    setenv("GOMP_SPINCOUNT", "20000", 1);
+    setenv("FOSC_REEXEC", "1", 1);
+    execv("/proc/self/exe", argv);  // on failure just continue with the defaults
+  }
   try {
     if (argc >= 2 && std::strcmp(argv[1], "--version") == 0) {
       std::printf("fosc-solver %s\n", FOSC_VERSION);

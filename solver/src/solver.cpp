@@ -48,6 +48,8 @@ Solver::Solver(const Mesh& mesh, const Config& c) : m(mesh), cfg(c), g(c.gamma) 
   double vref = std::max(std::sqrt(V2), cinf);
   ref2 = {cfg.rho_inf * cfg.rho_inf, vref * vref, vref * vref, vref * vref, cfg.p_inf * cfg.p_inf};
   blocksum.resize((n + NB - 1) / NB);
+  mean_vol = m.total_volume / n;
+  norm_kind = std::getenv("FOSC_NORM") ? std::atoi(std::getenv("FOSC_NORM")) : 1;
 }
 
 void Solver::set_uniform(double* U) const {
@@ -351,14 +353,22 @@ double Solver::norm_rho(const double* R) const {
   for (int b = 0; b < nb; ++b) {
     double s = 0;
     int e = std::min(n, (b + 1) * NB);
-    for (int c = b * NB; c < e; ++c) {
-      double x = R[5 * c] / m.vol[c];
-      s += x * x;
+    if (norm_kind == 1) {
+      for (int c = b * NB; c < e; ++c) {
+        double x = R[5 * c];
+        s += x * x;
+      }
+    } else {
+      for (int c = b * NB; c < e; ++c) {
+        double x = R[5 * c] / m.vol[c];
+        s += x * x;
+      }
     }
     bs[b] = s;
   }
   double s = 0;
   for (int b = 0; b < nb; ++b) s += bs[b];
+  if (norm_kind == 1) return std::sqrt(s / n) / mean_vol;
   return std::sqrt(s / n);
 }
 

@@ -31,4 +31,6 @@ class Solver {
   std::vector<double> W, G, Res, Dsum, flux, lamA, nI, vnf, bp;
   std::vector<double> ref2;  // limiter reference scales^2 per variable
   std::vector<double> blocksum;
+  double mean_vol = 1;
+  int norm_kind = 0;
 };

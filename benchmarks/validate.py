@@ -1,0 +1,243 @@
+"""`make validate`: the bundled solver against exact and published numbers, full size.
+
+Items (../shared/reference/verification.md and issue 3):
+  cone      10-deg cone at M 1.96: surface Cp vs 0.1056 (2 %), shock angle vs 31.85 deg (0.5 deg)
+  plate     2-D thin plate, pivot c/4, three modes through the whole pipeline vs linear theory
+            (5 % each, closure under 1 %)
+  galilean  constant plunge velocity w vs the steady body at alpha0 + atan(w/V), speed
+            sqrt(V^2 + w^2): same dimensional moment within 0.5 %
+  anf       ANF alpha 0, pitch, coarse / medium / fine: Cm_alpha in [-20.5, -15], damping sum in
+            [-310, -240], Richardson extrapolation and grid convergence index
+Each item writes its numbers to docs/validation/results.json as it finishes (resumable; --force
+re-runs) and docs/validation.md is regenerated from them.
+Usage: python benchmarks/validate.py [--only cone,plate,galilean,anf] [--plate-level coarse]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from common import REPO, Store, fosc, say
+
+RUNS = REPO / "validation-runs"
+STORE = REPO / "docs" / "validation" / "results.json"
+CASES = REPO / "cases"
+
+
+def cone(store: Store, level: str) -> None:
+    key = f"cone/{level}"
+    if store.has(key):
+        return
+    from fosc.verification import CONE_M196, cone_shock_angle, cone_surface_cp
+
+    study = RUNS / f"cone-{level}"
+    say(f"cone, {level}")
+    wall = fosc("run", "--case", str(CASES / "cone.toml"), "--mode", "steady", "--alpha", "0", "--level", level,
+                "--study", str(study), log=study / "validate.log")
+    case = study / "cases" / "steady_a0"
+    info = json.loads((case / "case.json").read_text())
+    mesh = Path(info["mesh"]["su2"])
+    length = json.loads((mesh.parent / "mesh.json").read_text())["params"]["length"]
+    cp = cone_surface_cp(case, length)
+    p_inf, q = info["flow"]["p"], 0.5 * info["flow"]["rho"] * info["flow"]["velocity"] ** 2
+    shock = cone_shock_angle(case, mesh, p_inf, p_inf + cp * q, length)
+    rec = {"level": level, "cells": info["mesh"]["n_cells"], "surface_cp": cp, "shock_angle_deg": shock,
+           "cp_error": cp / CONE_M196["surface_cp"] - 1, "shock_error_deg": shock - CONE_M196["shock_angle_deg"],
+           "wall_s": wall}
+    store.put(key, rec)
+    say(f"  Cp {cp:.4f} ({100 * rec['cp_error']:+.2f} %), shock {shock:.2f} deg")
+
+
+def plate(store: Store, level: str, solver: str = "bundled") -> None:
+    key = f"plate/{solver}/{level}"
+    if store.has(key):
+        return
+    from fosc.verification import plate_theory
+
+    study = RUNS / f"plate-{solver}-{level}"
+    say(f"plate, {solver}, {level}: three modes")
+    wall = fosc("sweep", "--case", str(CASES / "plate.toml"), "--alphas", "0", "--modes", "pitch,plunge,flap",
+                "--level", level, "--solver", solver, "--jobs", "1", "--study", str(study), log=study / "sweep.log")
+    fosc("separate", str(study), log=study / "separate.log")
+    row = pd.read_csv(study / "results" / "derivatives.csv").iloc[0]
+    theory = plate_theory(1.96, 0.25)
+    rec = {"level": level, "solver": solver, "wall_s": wall}
+    for name, col in (("Cm_alpha", "Cm_alpha_pitch"), ("Cmq", "Cmq"), ("Cm_alphadot", "Cm_alphadot"),
+                      ("damping_sum", "damping_sum")):
+        rec[name] = float(row[col])
+        rec[name + "_error"] = float(row[col]) / theory[name] - 1
+    rec["closure_damping"] = float(row["closure_damping"])
+    rec["closure_Cm_alpha"] = float(row["closure_Cm_alpha"])
+    store.put(key, rec)
+    say("  " + ", ".join(f"{k} {rec[k]:.4f} ({100 * rec[k + '_error']:+.1f} %)" for k in theory if k + "_error" in rec))
+
+
+def galilean(store: Store, level: str, w_over_v: float = 0.05) -> None:
+    """verification.md 4: constant plunge velocity w gives the steady moment at alpha0 + atan(w/V)."""
+    key = f"galilean/{level}"
+    if store.has(key):
+        return
+    from fosc.motion import Kinematics
+    from fosc.spec import apply_overrides, load_spec
+    from fosc.study import Study, build_case_mesh, make_job
+    from fosc.solver_adapters import get_adapter
+    from fosc.solver_adapters.base import FlowState
+
+    say(f"galilean check, plate {level}, w/V = {w_over_v}")
+    study = Study(RUNS / f"galilean-{level}")
+    spec = apply_overrides(load_spec(CASES / "plate.toml"), mode="plunge", alpha=0.0, level=level)
+    mesh = build_case_mesh(spec, study)
+    adapter = get_adapter("bundled")
+    # moving body: plunge down at constant w (alpha rises by atan(w/V)), many flow-through times
+    job = make_job(spec, study, mesh)
+    V = job.flow.velocity
+    w = w_over_v * V
+    job.kinematics = Kinematics(alpha0=0.0, velocity=V, h_dot=lambda t: -w * np.ones_like(np.asarray(t, float)),
+                                h_ddot=lambda t: np.zeros_like(np.asarray(t, float)), mode="custom")
+    chord_time = spec.reference.length / V
+    job.times = np.arange(121) * (0.25 * chord_time)  # 30 chord-flow times
+    job.name, job.case_dir = "plunge_constant", study.case_dir("plunge_constant")
+    job.solver_settings = {**job.solver_settings, "inner_max_iter": 40, "inner_tol": 1e-4}
+    moving = adapter.run(job).data.iloc[-1]
+    # steady body at the equivalent incidence and speed, same static state
+    spec2 = apply_overrides(load_spec(CASES / "plate.toml"), mode="steady", alpha=math.degrees(math.atan(w_over_v)),
+                            level=level)
+    job2 = make_job(spec2, study, mesh)
+    f = job.flow
+    W = math.hypot(V, w)
+    job2.flow = FlowState(mach=W / math.sqrt(f.gamma * f.gas_constant * f.T), velocity=W, p=f.p, T=f.T, rho=f.rho,
+                          gamma=f.gamma, gas_constant=f.gas_constant)
+    job2.solver_settings = {**job2.solver_settings, "steady_tol": 1e-9, "steady_max_iter": 3000}
+    steady = adapter.run(job2).data.iloc[-1]
+    # dimensional pitching moment (each run normalises with its own free-stream speed)
+    m_moving = moving["Cm"] * V**2
+    m_steady = steady["Cm"] * W**2
+    # the moving body's coefficients are in body axes, which here equal the steady body's axes
+    rec = {"level": level, "w_over_V": w_over_v, "M_moving": m_moving, "M_steady": m_steady,
+           "relative_difference": m_moving / m_steady - 1,
+           "N_moving": moving["CN"] * V**2, "N_steady": steady["CN"] * W**2}
+    store.put(key, rec)
+    say(f"  moment ratio - 1 = {rec['relative_difference']:+.2e}")
+
+
+def anf(store: Store, levels=("coarse", "medium", "fine"), steps: int = 50, cycles: int = 2) -> None:
+    for level in levels:
+        key = f"anf/{level}/s{steps}c{cycles}"
+        if store.has(key):
+            continue
+        study = RUNS / f"anf-{level}-s{steps}c{cycles}"
+        say(f"ANF alpha 0 pitch, {level}, {steps} steps/cycle x {cycles} cycles")
+        wall = fosc("run", "--case", str(CASES / "anf.toml"), "--mode", "pitch", "--alpha", "0", "--level", level,
+                    "--steps-per-cycle", str(steps), "--cycles", str(cycles), "--threads", "2",
+                    "--study", str(study), log=study / "run.log")
+        from fosc.fit import fit_case
+        from fosc.history import read_history
+
+        h = read_history(study / "results" / "pitch_a0.h5")
+        fit = fit_case(h)
+        rec = {"level": level, "cells": int(h.attrs["mesh_cells"]), "Cm_alpha": fit.coefficients["Cm_alpha"],
+               "damping_sum": fit.coefficients["damping_sum"], "Cm0": fit.coefficients["Cm0"],
+               "CN_alpha": fit.cn_coefficients.get("CN_alpha") if hasattr(fit, "cn_coefficients") else None,
+               "wall_s": wall, "steps_per_cycle": steps, "cycles": cycles}
+        store.put(key, rec)
+        say(f"  Cm_alpha {rec['Cm_alpha']:.3f}, damping sum {rec['damping_sum']:.1f}, {wall:.0f} s")
+
+
+def richardson(h: list[float], f: list[float]) -> dict:
+    """Three grids, representative sizes h (fine first): observed order, extrapolated value, GCI (Roache, Fs 1.25)."""
+    (h1, h2, h3), (f1, f2, f3) = h, f
+    r21, r32 = h2 / h1, h3 / h2
+    e21, e32 = f2 - f1, f3 - f2
+    s = np.sign(e32 / e21) if e21 != 0 else 1.0
+    p = 1.0
+    for _ in range(50):  # fixed point for unequal refinement ratios (Celik et al. 2008)
+        q = math.log((r21**p - s) / (r32**p - s))
+        p = abs(math.log(abs(e32 / e21)) + q) / math.log(r21)
+    f_ext = (r21**p * f1 - f2) / (r21**p - 1)
+    gci = 1.25 * abs((f1 - f2) / f1) / (r21**p - 1)
+    return {"order": p, "extrapolated": f_ext, "gci_fine": gci, "monotone": bool(s > 0)}
+
+
+def write_report(store: Store) -> Path:
+    from fosc.verification import CONE_M196, plate_theory
+
+    L = ["# Validation of the bundled solver", "",
+         "Produced by `make validate` (benchmarks/validate.py); raw numbers in [validation/results.json](validation/results.json).", ""]
+    cones = [v for k, v in sorted(store.data.items()) if k.startswith("cone/")]
+    if cones:
+        L += ["## 10-deg cone, M 1.96 (Taylor-Maccoll: Cp 0.1056, shock 31.85 deg)", "",
+              "| mesh | cells | surface Cp | error | shock angle [deg] | error [deg] |", "|---|---|---|---|---|---|"]
+        L += [f"| {v['level']} | {v['cells']} | {v['surface_cp']:.4f} | {100 * v['cp_error']:+.2f} % | {v['shock_angle_deg']:.2f} | {v['shock_error_deg']:+.2f} |" for v in cones]
+        L.append("")
+    plates = [v for k, v in sorted(store.data.items()) if k.startswith("plate/")]
+    if plates:
+        th = plate_theory(1.96, 0.25)
+        L += ["## 2-D thin plate (1.5 % double wedge), M 1.96, pivot c/4, A 0.5 deg, k 0.05", "",
+              "Linear theory (verification.md 1) against the whole fosc pipeline (three modes, fit, separation).", "",
+              "| solver | mesh | Cm_alpha | Cmq | Cm_alphadot | Cmq + Cm_alphadot | closure (damping) |", "|---|---|---|---|---|---|---|",
+              f"| linear theory | — | {th['Cm_alpha']:.4f} | {th['Cmq']:.4f} | {th['Cm_alphadot']:.4f} | {th['damping_sum']:.4f} | 0 |"]
+        for v in plates:
+            cell = lambda n: f"{v[n]:.4f} ({100 * v[n + '_error']:+.1f} %)"  # noqa: E731
+            L.append(f"| {v['solver']} | {v['level']} | {cell('Cm_alpha')} | {cell('Cmq')} | {cell('Cm_alphadot')} | "
+                     f"{cell('damping_sum')} | {100 * v['closure_damping']:+.2f} % |")
+        L.append("")
+    gal = [v for k, v in sorted(store.data.items()) if k.startswith("galilean/")]
+    if gal:
+        L += ["## Galilean check (verification.md 4), plate", "",
+              "| mesh | w/V | moment, plunging at w | moment, steady at alpha0 + atan(w/V) | difference |", "|---|---|---|---|---|"]
+        L += [f"| {v['level']} | {v['w_over_V']} | {v['M_moving']:.6g} | {v['M_steady']:.6g} | {100 * v['relative_difference']:+.3f} % |" for v in gal]
+        L.append("")
+    anfs = sorted((v for k, v in store.data.items() if k.startswith("anf/")), key=lambda v: -v["cells"])
+    if anfs:
+        L += ["## ANF, alpha 0, M 1.96, pivot 6.1 d, pitching (inviscid)", "",
+              "Reference: transient RANS Cm_alpha -16.5, damping sum -268.7; range Cm_alpha about -18.8 (anf.md).",
+              "Acceptance (issue 3): Cm_alpha in [-20.5, -15.0], damping sum in [-310, -240] on the medium mesh.", "",
+              "| mesh | cells | steps/cycle x cycles | Cm_alpha | Cmq + Cm_alphadot | wall [s] |", "|---|---|---|---|---|---|"]
+        L += [f"| {v['level']} | {v['cells']} | {v['steps_per_cycle']} x {v['cycles']} | {v['Cm_alpha']:.3f} | {v['damping_sum']:.1f} | {v['wall_s']:.0f} |" for v in anfs]
+        three = {v["level"]: v for v in anfs}
+        if all(l in three for l in ("coarse", "medium", "fine")):
+            h = [three[l]["cells"] ** (-1 / 3) for l in ("fine", "medium", "coarse")]
+            for q in ("damping_sum", "Cm_alpha"):
+                try:
+                    r = richardson(h, [three[l][q] for l in ("fine", "medium", "coarse")])
+                    L.append(f"\n{q}: observed order {r['order']:.2f}, Richardson-extrapolated {r['extrapolated']:.2f}, "
+                             f"GCI(fine) {100 * r['gci_fine']:.2f} %{'' if r['monotone'] else ' (oscillatory convergence)'}.")
+                except (ValueError, ZeroDivisionError) as exc:
+                    L.append(f"\n{q}: Richardson extrapolation not possible ({exc}).")
+        L.append("")
+    out = REPO / "docs" / "validation.md"
+    out.write_text("\n".join(L) + "\n")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--only", default="cone,plate,galilean,anf")
+    ap.add_argument("--plate-level", default="medium")
+    ap.add_argument("--cone-level", default="medium")
+    ap.add_argument("--anf-levels", default="coarse,medium,fine")
+    ap.add_argument("--force", action="store_true")
+    args = ap.parse_args()
+    store = Store(STORE, force=args.force)
+    only = args.only.split(",")
+    steps = [("cone", lambda: cone(store, args.cone_level)),
+             ("plate", lambda: plate(store, args.plate_level)),
+             ("galilean", lambda: galilean(store, "coarse")),
+             ("anf", lambda: anf(store, tuple(args.anf_levels.split(","))))]
+    for name, fn in steps:
+        if name in only:
+            try:
+                fn()
+            except Exception as exc:  # noqa: BLE001 - keep the other items going, say what failed
+                say(f"{name} FAILED: {exc}")
+            write_report(store)
+    say(f"wrote {write_report(store)}")
+
+
+if __name__ == "__main__":
+    main()
