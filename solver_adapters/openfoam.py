@@ -520,7 +520,7 @@ class OpenFOAMAdapter(SolverAdapter):
                               ).with_history(raw) from None
         raw = self._history(job, motion, p_mot.finish(), version, True)
         t = raw.data["time"].to_numpy()
-        if len(t) == 0 or t[-1] < job.times[-1] * (1 - 1e-9) - 1e-12:
+        if len(t) == 0 or t[-1] < job.times[-1] - 1e-6 * job.dt:
             raw.complete, raw.message = False, "the run stopped before the last time level"
         return raw
 
@@ -541,11 +541,15 @@ class OpenFOAMAdapter(SolverAdapter):
         else:
             central = self.settings(job).solver == "rhoCentralDyMFoam"
             if central and len(t) > 1:
-                # explicit sub-steps: resample onto fosc's time levels (what the fit expects)
-                levels = job.times[1:][job.times[1:] <= t[-1] * (1 + 1e-9)]
+                # explicit sub-steps -> fosc's time levels: time average over [t_n - dt/2, t_n + dt/2]
+                # (centred, so no phase shift; removes the sub-step ringing of the explicit scheme,
+                # which point sampling would alias onto the levels)
+                # OpenFOAM stops within half a sub-step of endTime: that level counts as reached
+                tol = 0.51 * float(np.max(np.diff(t))) + 1e-9 * job.dt
+                levels = job.times[1:][job.times[1:] <= t[-1] + tol]
                 data = pd.DataFrame({"time": levels})
                 for c in ("CA", "CY", "CN", "Cl", "Cm", "Cn"):
-                    data[c] = np.interp(levels, coeffs["time"], coeffs[c])
+                    data[c] = _window_mean(coeffs["time"].to_numpy(), coeffs[c].to_numpy(), levels, job.dt)
                 lr = log_rows.set_index("time") if len(log_rows) else None
                 data["inner_iters"] = 1
                 data["res_final"] = np.nan
@@ -564,6 +568,21 @@ class OpenFOAMAdapter(SolverAdapter):
             data["step"] = np.rint(data["time"].to_numpy() / job.dt).astype(int)
         cols = ["step", "time", "Cm", "CN", "CA", "CY", "Cl", "Cn", "res_final", "inner_iters"]
         return RawHistory(data[cols].reset_index(drop=True), version, complete, message)
+
+
+def _window_mean(t: np.ndarray, y: np.ndarray, centres: np.ndarray, width: float) -> np.ndarray:
+    """Time average (trapezoidal, linear between samples) of y(t) over [c - w/2, c + w/2] ∩ [t0, t1]."""
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))])
+
+    def integral(x):
+        x = np.clip(x, t[0], t[-1])
+        i = np.clip(np.searchsorted(t, x, side="right") - 1, 0, len(t) - 2)
+        yx = y[i] + (y[i + 1] - y[i]) * (x - t[i]) / np.where(t[i + 1] > t[i], t[i + 1] - t[i], 1.0)
+        return cum[i] + 0.5 * (y[i] + yx) * (x - t[i])
+
+    lo, hi = np.clip(centres - width / 2, t[0], t[-1]), np.clip(centres + width / 2, t[0], t[-1])
+    out = (integral(hi) - integral(lo)) / np.where(hi > lo, hi - lo, 1.0)
+    return np.where(hi > lo, out, np.interp(centres, t, y))
 
 
 class _Failed(Exception):

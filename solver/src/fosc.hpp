@@ -42,7 +42,7 @@ struct Config {
   std::string history_file = "history.csv";
   std::string initial_solution;
   std::string flux = "hllc";
-  double lusgs_omega = 1.5;  // LU-SGS diagonal over-relaxation (D = omega/2 sum lambda A + V/dtau)
+  double lusgs_omega = 1.0;  // LU-SGS diagonal over-relaxation (D = omega/2 sum lambda A + V/dtau)
   int gradient = 1;  // 0 least squares, 1 green_gauss
   int extrapolate = 0;  // initial guess of a physical step: 1 = linear extrapolation
   std::set<std::string> given;
@@ -71,7 +71,7 @@ struct Mesh {
 };
 
 // Reads the SU2 mesh and builds everything geometric. pivot: for the rigid-rotation grid flux.
-Mesh build_mesh(const std::string& path, const double pivot[3]);
+Mesh build_mesh(const std::string& path, const double pivot[3], const double* flow_dir = nullptr);
 void set_marker_bcs(Mesh& m, const Config& cfg);
 void set_gradient_weights(Mesh& m, int method);  // 0 least squares, 1 Green-Gauss
 

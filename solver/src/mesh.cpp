@@ -266,7 +266,7 @@ void face_geom(const double* xyz, const int* nd, int nn, const double* pivot, do
 
 }  // namespace
 
-Mesh build_mesh(const std::string& path, const double pivot[3]) {
+Mesh build_mesh(const std::string& path, const double pivot[3], const double* flow_dir) {
   Raw raw = read_su2(path);
   const int ne = (int)raw.etype.size();
   const double* xyz = raw.xyz.data();
@@ -365,11 +365,29 @@ Mesh build_mesh(const std::string& path, const double pivot[3]) {
       return q.back();
     };
     std::vector<char> done(ne, 0);
+    // projection of each element's vertex average on the flow direction: BFS starts from the
+    // most upstream element of each component so that the Gauss-Seidel sweeps follow the flow
+    std::vector<double> proj(ne, 0.0);
+    double fd[3] = {1, 0, 0};
+    if (flow_dir) {
+      double nn = std::sqrt(flow_dir[0] * flow_dir[0] + flow_dir[1] * flow_dir[1] + flow_dir[2] * flow_dir[2]);
+      if (nn > 0) for (int d = 0; d < 3; ++d) fd[d] = flow_dir[d] / nn;
+    }
+    for (int e = 0; e < ne; ++e) {
+      int nn = raw.eptr[e + 1] - raw.eptr[e];
+      double acc = 0;
+      for (int i = 0; i < nn; ++i) {
+        const double* x = xyz + 3 * raw.enodes[raw.eptr[e] + i];
+        acc += x[0] * fd[0] + x[1] * fd[1] + x[2] * fd[2];
+      }
+      proj[e] = acc / nn;
+    }
     int tag = 0, lev0 = 0;
     for (int s0 = 0; s0 < ne; ++s0) {
       if (done[s0]) continue;
-      int s = bfs(s0, tag++, false, 0);
-      s = bfs(s, tag++, false, 0);
+      bfs(s0, tag++, false, 0);  // the component
+      int s = s0;
+      for (int c : q) if (proj[c] < proj[s] || (proj[c] == proj[s] && c < s)) s = c;
       bfs(s, tag++, true, lev0);
       int maxlev = lev0;
       for (int c : q) { done[c] = 1; order.push_back(c); maxlev = std::max(maxlev, level[c]); }
@@ -377,7 +395,9 @@ Mesh build_mesh(const std::string& path, const double pivot[3]) {
     }
   }
   // blocks of whole BFS levels; block k touches only k-1 and k+1 -> two colours (parity)
-  const int B = std::max(64, std::min(4096, ne / 64));
+  // few large blocks: Gauss-Seidel propagates through a whole block in one sweep; 16 blocks
+  // (8 per colour) balance two to four threads. Independent of the thread count.
+  const int B = std::max(64, ne / 16);
   std::vector<int> blk_of_pos(ne);
   std::vector<int> blk_size;
   {

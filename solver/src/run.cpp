@@ -259,7 +259,8 @@ static Frame frame_at(const MotionTable& mt, int n) {
 int run_solver(const Config& cfg) {
   if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
   double t0 = now();
-  Mesh mesh = build_mesh(cfg.mesh, cfg.moment);
+  const double fdir[3] = {cfg.u_inf, cfg.v_inf, cfg.w_inf};
+  Mesh mesh = build_mesh(cfg.mesh, cfg.moment, fdir);
   set_marker_bcs(mesh, cfg);
   set_gradient_weights(mesh, cfg.gradient);
   const int n = mesh.ncell;
@@ -346,8 +347,11 @@ int run_solver(const Config& cfg) {
         D[c] = S.Dsum[c] * fac;
         for (int k = 0; k < 5; ++k) rhs[5 * c + k] = -S.Res[5 * c + k];
       }
-      S.lusgs(rhs.data(), D.data(), dU.data());
-      S.update(U.data(), dU.data());
+      S.prepare_wall_diag(D.data(), fac);
+      S.prepare_wall_diag(D.data(), 0.51);
+    S.lusgs(rhs.data(), D.data(), dU.data());
+      int damped = S.update(U.data(), dU.data());
+      if (damped > 0) std::printf("iteration %d: update damped in %d cells\n", it, damped);
       if (it % cfg.checkpoint_every == 0 || it == cfg.steady_max_iter) {
         Checkpoint c2;
         c2.phase = 0; c2.step = it; c2.res0 = res0; c2.Un = U;
@@ -445,7 +449,9 @@ int run_solver(const Config& cfg) {
         throw FoscError(3, "diverged at time step " + std::to_string(step) + " (inner iteration " + std::to_string(k) + ")");
       }
       if ((k > 0 && r <= cfg.inner_tol * r0) || k >= cfg.inner_max_iter) break;
-      S.lusgs(rhs.data(), D.data(), dU.data());
+      S.prepare_wall_diag(D.data(), fac);
+      S.prepare_wall_diag(D.data(), 0.51);
+    S.lusgs(rhs.data(), D.data(), dU.data());
       S.update(U.data(), dU.data());
     }
     total_inner += k;
@@ -489,7 +495,8 @@ int run_bench(const std::string& input, int nrep, int threads) {
   }
   if (threads > 0) cfg.threads = threads;
   if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
-  Mesh mesh = build_mesh(cfg.mesh, cfg.moment);
+  const double fdir[3] = {cfg.u_inf, cfg.v_inf, cfg.w_inf};
+  Mesh mesh = build_mesh(cfg.mesh, cfg.moment, fdir);
   if (is_mesh) {
     for (auto& name : mesh.marker_names) cfg.bc[name] = "farfield";
   }
@@ -589,6 +596,7 @@ int run_bench(const std::string& input, int nrep, int threads) {
       D[c] = S.Dsum[c] * 0.51;
       for (int k = 0; k < 5; ++k) rhs[5 * c + k] = -S.Res[5 * c + k];
     }
+    S.prepare_wall_diag(D.data(), 0.51);
     S.lusgs(rhs.data(), D.data(), dU.data());
   }
   double el2 = now() - t1;

@@ -49,6 +49,18 @@ Solver::Solver(const Mesh& mesh, const Config& c) : m(mesh), cfg(c), g(c.gamma) 
   ref2 = {cfg.rho_inf * cfg.rho_inf, vref * vref, vref * vref, vref * vref, cfg.p_inf * cfg.p_inf};
   blocksum.resize((n + NB - 1) / NB);
   mean_vol = m.total_volume / n;
+  wallf.assign(m.nbface, 0);
+  for (int b = 0; b < m.nbface; ++b) wallf[b] = (m.btype[b] == BC_WALL || m.btype[b] == BC_SYMMETRY) ? 1 : 0;
+  wcell.assign(n, -1);
+  for (int b = 0; b < m.nbface; ++b)
+    if (wallf[b]) {
+      int c = m.fL[m.nface + b];
+      if (wcell[c] < 0) { wcell[c] = 0; }
+    }
+  for (int c = 0; c < n; ++c)
+    if (wcell[c] >= 0) { wcell[c] = (int)wlist.size(); wlist.push_back(c); }
+  Dn.assign(6 * wlist.size(), 0.0);
+  Minv.assign(6 * wlist.size(), 0.0);
   norm_kind = std::getenv("FOSC_NORM") ? std::atoi(std::getenv("FOSC_NORM")) : 1;
 }
 
@@ -79,6 +91,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
   double* vnp = vnf.data();
   double* Rp = Res.data();
   double* Dp = Dsum.data();
+  const char* wallf_ = wallf.data();
   const int* hs = m.hf_start.data();
   const int* hnb = m.hf_nb.data();
   const int* hface = m.hf_face.data();
@@ -255,12 +268,43 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
         } else {
           r0 += fo[0]; r1 += fo[1]; r2_ += fo[2]; r3 += fo[3]; r4 += fo[4];
         }
-        ds += Lp[f];
+        if (f < nfi || !wallf_[f - nfi]) ds += Lp[f];
       }
       double* r = Rp + 5 * c;
       r[0] = r0; r[1] = r1; r[2] = r2_; r[3] = r3; r[4] = r4;
       Dp[c] = ds;
     }
+    // wall / symmetry faces: their flux depends on U_c through the pressure only; their
+    // implicit contribution is the normal-momentum block 2 lambda A n n^T (not a scalar).
+#pragma omp for schedule(static)
+    for (int k = 0; k < (int)wlist.size(); ++k) {
+      int c = wlist[k];
+      double M[6] = {0, 0, 0, 0, 0, 0};
+      for (int h = hs[c]; h < hs[c + 1]; ++h) {
+        int f = hface[h];
+        if (f < nfi || !wallf_[f - nfi]) continue;
+        const double* ni = nIp + 3 * f;
+        double l2 = 2.0 * Lp[f];
+        M[0] += l2 * ni[0] * ni[0]; M[1] += l2 * ni[0] * ni[1]; M[2] += l2 * ni[0] * ni[2];
+        M[3] += l2 * ni[1] * ni[1]; M[4] += l2 * ni[1] * ni[2]; M[5] += l2 * ni[2] * ni[2];
+      }
+      for (int q = 0; q < 6; ++q) Dn[6 * k + q] = M[q];
+    }
+  }
+}
+
+void Solver::prepare_wall_diag(const double* D, double fac) {
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < (int)wlist.size(); ++k) {
+    int c = wlist[k];
+    const double* n = &Dn[6 * k];
+    double a = D[c] + fac * n[0], b = fac * n[1], cc = fac * n[2], d = D[c] + fac * n[3], e = fac * n[4],
+           f = D[c] + fac * n[5];
+    double i00 = d * f - e * e, i01 = cc * e - b * f, i02 = b * e - cc * d;
+    double i11 = a * f - cc * cc, i12 = b * cc - a * e, i22 = a * d - b * b;
+    double inv = 1.0 / (a * i00 + b * i01 + cc * i02);
+    double* o = &Minv[6 * k];
+    o[0] = i00 * inv; o[1] = i01 * inv; o[2] = i02 * inv; o[3] = i11 * inv; o[4] = i12 * inv; o[5] = i22 * inv;
   }
 }
 
@@ -275,6 +319,8 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
   const double* Lp = lamA.data();
   const double* Ap = m.fA.data();
   const double gg = g;
+  const int* wcell_ = wcell.data();
+  (void)wcell_;
 #pragma omp parallel
   {
     for (int col = 0; col < ncol; ++col) {
@@ -295,7 +341,17 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
             for (int k = 0; k < 5; ++k) r[k] -= 0.5 * (A * dF[k] - la * dU[5 * j + k]);
           }
           double id = 1.0 / D[c];
-          for (int k = 0; k < 5; ++k) dU[5 * c + k] = r[k] * id;
+          int wk = wcell[c];
+          if (wk < 0) {
+            for (int k = 0; k < 5; ++k) dU[5 * c + k] = r[k] * id;
+          } else {
+            const double* o = &Minv[6 * wk];
+            dU[5 * c] = r[0] * id;
+            dU[5 * c + 1] = o[0] * r[1] + o[1] * r[2] + o[2] * r[3];
+            dU[5 * c + 2] = o[1] * r[1] + o[3] * r[2] + o[4] * r[3];
+            dU[5 * c + 3] = o[2] * r[1] + o[4] * r[2] + o[5] * r[3];
+            dU[5 * c + 4] = r[4] * id;
+          }
         }
       }
     }
@@ -315,7 +371,17 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
             for (int k = 0; k < 5; ++k) r[k] += 0.5 * (A * dF[k] - la * dU[5 * j + k]);
           }
           double id = 1.0 / D[c];
-          for (int k = 0; k < 5; ++k) dU[5 * c + k] -= r[k] * id;
+          int wk = wcell[c];
+          if (wk < 0) {
+            for (int k = 0; k < 5; ++k) dU[5 * c + k] -= r[k] * id;
+          } else {
+            const double* o = &Minv[6 * wk];
+            dU[5 * c] -= r[0] * id;
+            dU[5 * c + 1] -= o[0] * r[1] + o[1] * r[2] + o[2] * r[3];
+            dU[5 * c + 2] -= o[1] * r[1] + o[3] * r[2] + o[4] * r[3];
+            dU[5 * c + 3] -= o[2] * r[1] + o[4] * r[2] + o[5] * r[3];
+            dU[5 * c + 4] -= r[4] * id;
+          }
         }
       }
     }

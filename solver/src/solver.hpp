@@ -18,6 +18,7 @@ class Solver {
   void residual(const double* U, const Frame& fr, int order);
   // LU-SGS: solves (diag D + offdiag) dU = rhs; D per cell (scalar)
   void lusgs(const double* rhs, const double* D, double* dU);
+  void prepare_wall_diag(const double* D, double fac);  // call before lusgs
   // U += dU with positivity safeguard; returns number of cells where the update was damped
   int update(double* U, const double* dU);
   double norm_rho(const double* R) const;  // sqrt(mean (R_rho / V)^2)
@@ -32,5 +33,8 @@ class Solver {
   std::vector<double> ref2;  // limiter reference scales^2 per variable
   std::vector<double> blocksum;
   double mean_vol = 1;
+  std::vector<char> wallf;      // per boundary face: wall or symmetry
+  std::vector<int> wcell, wlist; // wall cells: index into Dn/Minv, list
+  std::vector<double> Dn, Minv;  // normal-momentum block (6 per wall cell) and inverse of D I + fac Dn
   int norm_kind = 0;
 };
