@@ -146,7 +146,8 @@ def main() -> None:
             time_to_answer(store, level)
             write_report(store)
     if args.only in (None, "openfoam"):
-        time_to_answer(store, "coarse", solver="openfoam", settings=[(200, 3)])
+        # explicit OpenFOAM needs ~1e5 sub-steps per cycle here: one resolved setting, 2 cycles
+        time_to_answer(store, "coarse", solver="openfoam", settings=[(200, 2)])
     say(f"wrote {write_report(store)}")
 
 

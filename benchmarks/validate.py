@@ -45,7 +45,7 @@ def cone(store: Store, level: str) -> None:
     length = json.loads((mesh.parent / "mesh.json").read_text())["params"]["length"]
     cp = cone_surface_cp(case, length)
     p_inf, q = info["flow"]["p"], 0.5 * info["flow"]["rho"] * info["flow"]["velocity"] ** 2
-    shock = cone_shock_angle(case, mesh, p_inf, p_inf + cp * q, length)
+    shock = cone_shock_angle(case, mesh, p_inf, info["flow"]["mach"], length)
     rec = {"level": level, "cells": info["mesh"]["n_cells"], "surface_cp": cp, "shock_angle_deg": shock,
            "cp_error": cp / CONE_M196["surface_cp"] - 1, "shock_error_deg": shock - CONE_M196["shock_angle_deg"],
            "wall_s": wall}
@@ -219,6 +219,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", default="cone,plate,galilean,anf")
     ap.add_argument("--plate-level", default="medium")
+    ap.add_argument("--plate-solvers", default="bundled", help="comma list: bundled,openfoam")
     ap.add_argument("--cone-level", default="medium")
     ap.add_argument("--anf-levels", default="coarse,medium,fine")
     ap.add_argument("--force", action="store_true")
@@ -226,7 +227,7 @@ def main() -> None:
     store = Store(STORE, force=args.force)
     only = args.only.split(",")
     steps = [("cone", lambda: cone(store, args.cone_level)),
-             ("plate", lambda: plate(store, args.plate_level)),
+             ("plate", lambda: [plate(store, args.plate_level, s) for s in args.plate_solvers.split(",")]),
              ("galilean", lambda: galilean(store, "coarse")),
              ("anf", lambda: anf(store, tuple(args.anf_levels.split(","))))]
     for name, fn in steps:

@@ -55,34 +55,55 @@ def cone_surface_cp(case_dir: Path, length: float, window=(0.4, 0.9)) -> float:
     return float(surf.loc[sel, "Cp"].mean())
 
 
-def cone_shock_angle(case_dir: Path, mesh_path: Path, p_inf: float, p_cone: float, length: float,
-                     stations=(0.5, 0.6, 0.7, 0.8)) -> float:
-    """Shock angle from where the pressure crosses the mid value between free stream and cone.
+def oblique_shock_pressure_ratio(mach: float, shock_angle: float, gamma: float = 1.4) -> float:
+    mn2 = (mach * np.sin(shock_angle)) ** 2
+    return 1.0 + 2.0 * gamma / (gamma + 1.0) * (mn2 - 1.0)
 
-    At each station x the cells in a thin slab are sorted by distance from the axis; the
-    outermost crossing of p_mid (the shock, not the expansion at the tip) gives r_s.
+
+def cone_shock_angle(case_dir: Path, mesh_path: Path, p_inf: float, mach: float, length: float,
+                     stations=(0.5, 0.6, 0.7, 0.8), gamma: float = 1.4) -> float:
+    """Shock angle of a cone solution: where the pressure is half-way up the shock jump.
+
+    Behind a conical shock the pressure keeps rising towards the cone (isentropic
+    compression), so the half-way point between free stream and *cone* pressure lies inside
+    the compression, not at the shock. The jump belongs to the shock angle itself, so the
+    angle is found self-consistently (bisection): the angle beta whose oblique-shock jump has
+    its half-way pressure crossed, outermost, at beta (cells binned in radius to average out
+    the tetrahedral noise).
     """
     sol = read_solution(case_dir)
     xc = cell_centroids(mesh_path)
     r = np.hypot(xc[:, 1], xc[:, 2])
     p = sol[:, 4]
-    p_mid = 0.5 * (p_inf + p_cone)
     angles = []
     for s in stations:
         x0 = s * length
         slab = np.abs(xc[:, 0] - x0) < 0.03 * length
-        order = np.argsort(r[slab])
-        rs, ps = r[slab][order], p[slab][order]
-        above = np.nonzero(ps > p_mid)[0]
-        if above.size == 0:
-            continue
-        i = above[-1]
-        if i + 1 >= rs.size:
-            continue
-        # linear interpolation between the last cell above p_mid and the next one outside
-        f = (ps[i] - p_mid) / (ps[i] - ps[i + 1])
-        r_shock = rs[i] + f * (rs[i + 1] - rs[i])
-        angles.append(np.degrees(np.arctan2(r_shock, x0)))
+        rs, ps = r[slab], p[slab]
+        edges = np.linspace(rs.min(), rs.max(), 60)
+        idx = np.digitize(rs, edges)
+        rb = np.array([rs[idx == i].mean() for i in range(1, len(edges)) if np.any(idx == i)])
+        pb = np.array([ps[idx == i].mean() for i in range(1, len(edges)) if np.any(idx == i)])
+        def crossing(beta: float) -> float:
+            p_mid = p_inf * (1.0 + 0.5 * (oblique_shock_pressure_ratio(mach, beta, gamma) - 1.0))
+            above = np.nonzero(pb > p_mid)[0]
+            if above.size == 0:
+                return 0.0
+            i = above[-1]
+            if i + 1 >= rb.size:
+                return np.pi / 2
+            f = (pb[i] - p_mid) / (pb[i] - pb[i + 1])
+            return float(np.arctan2(rb[i] + f * (rb[i + 1] - rb[i]), x0))
+
+        # crossing(beta) - beta > 0 near the Mach angle (no jump), < 0 for a strong shock
+        lo, hi = np.arcsin(1.0 / mach) + 1e-4, np.radians(60.0)
+        for _ in range(60):
+            beta = 0.5 * (lo + hi)
+            if crossing(beta) > beta:
+                lo = beta
+            else:
+                hi = beta
+        angles.append(np.degrees(beta))
     if not angles:
         raise RuntimeError("no shock found in the cone solution")
     return float(np.median(angles))

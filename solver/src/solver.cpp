@@ -82,7 +82,6 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
   const bool lim = cfg.limiter;
   const bool use_roe = cfg.flux == "roe";
   const double kfac = cfg.venkat_k / cfg.ref_length;
-  static const bool bfirst = std::getenv("FOSC_BFIRST") != nullptr;
   double* Wp = W.data();
   double* Gp = G.data();
   double* Fp = flux.data();
@@ -207,7 +206,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
       vnp[f] = vn;
       double WL[5], WR[5];
       const double* wl = Wp + 5 * L;
-      if (second && !bfirst) {
+      if (second) {
         const double* gl = Gp + 15 * L;
         const double* dl = &m.fdxL[3 * f];
         for (int k = 0; k < 5; ++k) WL[k] = wl[k] + gl[3 * k] * dl[0] + gl[3 * k + 1] * dl[1] + gl[3 * k + 2] * dl[2];

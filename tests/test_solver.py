@@ -1,0 +1,94 @@
+"""The bundled solver, verified at small size against exact results (verification.md; issue 3).
+
+Full-size versions of the same checks are in `make validate` (benchmarks/validate.py)."""
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import free_stream_state, real_job
+from fosc.solver_adapters import get_adapter
+from fosc.solver_adapters.bundled import solver_binary
+from fosc.verification import read_solution
+
+pytestmark = pytest.mark.usefixtures("solver_available")
+
+
+@pytest.mark.parametrize("mode", ["pitch", "plunge", "flap"])
+def test_issue3_free_stream_preserved_under_rigid_motion(tmp_path, mesh_cache, mode):
+    """verification.md 3: uniform flow stays uniform to 1e-12 after 100 steps of rigid motion.
+
+    The ANF mesh with every boundary a far field: irregular tetrahedra, real motion
+    (5 deg at k = 0.3, so each of the 100 steps moves the mesh noticeably)."""
+    spec, job = real_job("smoke", mode, 10.0, tmp_path, mesh_cache, amplitude=5.0, k=0.3,
+                         cycles=5, steps_per_cycle=20)
+    job.boundary_conditions = {m: "farfield" for m in job.mesh.markers}
+    job.solver_settings = {**job.solver_settings, "order": 2, "steady_max_iter": 2, "inner_max_iter": 3}
+    raw = get_adapter("bundled").run(job)
+    assert len(raw.data) == 100
+    state = read_solution(job.case_dir)
+    ref = free_stream_state(job)
+    scale = np.array([job.flow.rho, job.flow.velocity, job.flow.velocity, job.flow.velocity, job.flow.p])
+    err = np.abs(state - ref) / scale
+    assert err.max() < 1e-12, f"free stream not preserved: max relative change {err.max():.3e}"
+
+
+def _run_steps(case_dir, cfg="solver.cfg", kill_at=None):
+    """Run the solver binary in a prepared case; optionally kill it once it reports step kill_at."""
+    proc = subprocess.Popen([str(solver_binary()), cfg], cwd=case_dir, stdout=subprocess.PIPE, text=True)
+    for line in proc.stdout:
+        if kill_at is not None and line.startswith("PROGRESS") and int(line.split()[1]) >= kill_at:
+            proc.kill()
+            break
+    return proc.wait()
+
+
+def test_issue3_restart_continues_bit_for_bit(tmp_path, mesh_cache):
+    """A run killed after its checkpoint and restarted gives the same history to the last bit."""
+    adapter = get_adapter("bundled")
+    _, job = real_job("smoke", "pitch", 5.0, tmp_path / "a", mesh_cache, cycles=2, steps_per_cycle=12)
+    job.solver_settings = {**job.solver_settings, "checkpoint_every": 6}
+    full = adapter.run(job).data
+
+    _, job2 = real_job("smoke", "pitch", 5.0, tmp_path / "b", mesh_cache, cycles=2, steps_per_cycle=12)
+    job2.solver_settings = dict(job.solver_settings)
+    adapter.prepare(job2)
+    assert _run_steps(job2.case_dir, kill_at=9) != 0  # killed: steps 7..9 are lost, 6 is checkpointed
+    adapter.prepare(job2)  # unchanged inputs + checkpoint -> restart = 1
+    assert "restart = 1" in (job2.case_dir / "solver.cfg").read_text()
+    resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
+    cols = ["step", "time", "Cm", "CN", "CA", "res_final"]
+    pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
+
+
+def test_issue3_results_independent_of_thread_count(tmp_path, mesh_cache):
+    runs = {}
+    for threads in (1, 2):
+        _, job = real_job("smoke", "flap", 10.0, tmp_path / f"t{threads}", mesh_cache, cycles=2, steps_per_cycle=8)
+        job.threads = threads
+        job.solver_settings = {**job.solver_settings, "order": 2}
+        runs[threads] = get_adapter("bundled").run(job).data
+    for col in ("Cm", "CN", "CA", "res_final"):
+        a, b = runs[1][col].to_numpy(), runs[2][col].to_numpy()
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=col)
+
+
+def test_issue3_cone_surface_pressure_and_shock(tmp_path, mesh_cache):
+    """verification.md 2 at small size: 10-deg cone, M 1.96, Taylor-Maccoll Cp 0.1056 within 2 %,
+    shock angle 31.85 deg within 0.5 deg (coarse mesh; medium and fine in `make validate`)."""
+    import json
+    from pathlib import Path
+
+    from fosc.verification import CONE_M196, cone_shock_angle, cone_surface_cp
+
+    _, job = real_job("cone", "steady", 0.0, tmp_path, mesh_cache, level="coarse")
+    get_adapter("bundled").run(job)
+    length = json.loads((Path(job.mesh.su2).parent / "mesh.json").read_text())["params"]["length"]
+    cp = cone_surface_cp(job.case_dir, length)
+    q = job.flow.dynamic_pressure
+    shock = cone_shock_angle(job.case_dir, Path(job.mesh.su2), job.flow.p, job.flow.mach, length)
+    assert abs(cp / CONE_M196["surface_cp"] - 1) < 0.02, f"cone Cp {cp:.4f}"
+    assert abs(shock - CONE_M196["shock_angle_deg"]) < 0.5, f"shock angle {shock:.2f} deg"
