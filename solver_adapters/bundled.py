@@ -95,7 +95,8 @@ class BundledAdapter(SolverAdapter):
         last_error: list[str] = []
 
         def on_line(line: str) -> None:
-            if line.startswith("PROGRESS") and progress is not None:
+            # STEADY lines: the steady start of an unsteady run; PROGRESS: its physical steps
+            if line.startswith(("PROGRESS", "STEADY")) and progress is not None:
                 parts = line.split()
                 try:
                     progress(int(parts[1]), int(parts[2]), float(parts[3]))

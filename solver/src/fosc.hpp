@@ -43,7 +43,7 @@ struct Config {
   std::string initial_solution;
   std::string flux = "hllc";
   double lusgs_omega = 1.0;  // LU-SGS diagonal over-relaxation (D = omega/2 sum lambda A + V/dtau)
-  int gradient = 1;  // 0 least squares, 1 green_gauss
+  int gradient = 0;  // 0 least squares (default), 1 green_gauss
   int extrapolate = 0;  // initial guess of a physical step: 1 = linear extrapolation
   std::set<std::string> given;
 };

@@ -596,29 +596,31 @@ void set_gradient_weights(Mesh& m, int method) {
     for (int c = 0; c < ne; ++c)
       for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
         int j = m.hf_nb[h], f = m.hf_face[h];
-        if (j < 0) continue;
-        double s = (j > c ? 0.5 : -0.5) * m.fA[f] / m.vol[c];
+        // boundary face: face value = the boundary state (difference weight n A / V)
+        double s = j < 0 ? m.fA[f] / m.vol[c] : (j > c ? 0.5 : -0.5) * m.fA[f] / m.vol[c];
         for (int d = 0; d < 3; ++d) m.hf_w[3 * h + d] = s * m.fn[3 * f + d];
       }
     return;
   }
-  // least-squares weights (unweighted; boundary faces add the mirror point with zero difference)
+  // Weighted least squares (weights 1/|dx|^2): the points are the face-neighbour centroids and,
+  // for boundary faces, the boundary-face centroid (its value is the first-order boundary state
+  // computed in Solver::residual). With the boundary point the stencil of a boundary cell is not
+  // one-sided, and the inverse-distance weights keep the reconstruction amplification small.
   for (int c = 0; c < ne; ++c) {
     double M[6] = {0, 0, 0, 0, 0, 0};  // xx xy xz yy yz zz
     const double* xi = &m.xc[3 * c];
+    auto point = [&](int h, double* dx) {
+      int j = m.hf_nb[h];
+      if (j >= 0) for (int d = 0; d < 3; ++d) dx[d] = m.xc[3 * j + d] - xi[d];
+      else for (int d = 0; d < 3; ++d) dx[d] = m.hf_dx[3 * h + d];
+      double r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+      return r2 > 0 ? 1.0 / r2 : 0.0;
+    };
     for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
       double dx[3];
-      int j = m.hf_nb[h];
-      if (j >= 0) {
-        for (int d = 0; d < 3; ++d) dx[d] = m.xc[3 * j + d] - xi[d];
-      } else {
-        const double* n = &m.fn[3 * m.hf_face[h]];
-        const double* r = &m.hf_dx[3 * h];
-        double dn = 2.0 * (r[0] * n[0] + r[1] * n[1] + r[2] * n[2]);
-        for (int d = 0; d < 3; ++d) dx[d] = dn * n[d];
-      }
-      M[0] += dx[0] * dx[0]; M[1] += dx[0] * dx[1]; M[2] += dx[0] * dx[2];
-      M[3] += dx[1] * dx[1]; M[4] += dx[1] * dx[2]; M[5] += dx[2] * dx[2];
+      double w = point(h, dx);
+      M[0] += w * dx[0] * dx[0]; M[1] += w * dx[0] * dx[1]; M[2] += w * dx[0] * dx[2];
+      M[3] += w * dx[1] * dx[1]; M[4] += w * dx[1] * dx[2]; M[5] += w * dx[2] * dx[2];
     }
     double a = M[0], b = M[1], cc = M[2], d = M[3], e = M[4], f = M[5];
     double i00 = d * f - e * e, i01 = cc * e - b * f, i02 = b * e - cc * d;
@@ -628,13 +630,11 @@ void set_gradient_weights(Mesh& m, int method) {
     if (!(det > 1e-10 * tr * tr * tr)) continue;  // degenerate stencil: first order in this cell
     double inv = 1.0 / det;
     for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
-      int j = m.hf_nb[h];
-      if (j < 0) continue;
       double dx[3];
-      for (int q = 0; q < 3; ++q) dx[q] = m.xc[3 * j + q] - xi[q];
-      m.hf_w[3 * h + 0] = inv * (i00 * dx[0] + i01 * dx[1] + i02 * dx[2]);
-      m.hf_w[3 * h + 1] = inv * (i01 * dx[0] + i11 * dx[1] + i12 * dx[2]);
-      m.hf_w[3 * h + 2] = inv * (i02 * dx[0] + i12 * dx[1] + i22 * dx[2]);
+      double w = point(h, dx) * inv;
+      m.hf_w[3 * h + 0] = w * (i00 * dx[0] + i01 * dx[1] + i02 * dx[2]);
+      m.hf_w[3 * h + 1] = w * (i01 * dx[0] + i11 * dx[1] + i12 * dx[2]);
+      m.hf_w[3 * h + 2] = w * (i02 * dx[0] + i12 * dx[1] + i22 * dx[2]);
     }
   }
 }

@@ -44,6 +44,8 @@ Solver::Solver(const Mesh& mesh, const Config& c) : m(mesh), cfg(c), g(c.gamma) 
   nI.resize(3 * (size_t)nf);
   vnf.resize(nf);
   bp.resize(m.nbface);
+  Wb.resize(5 * (size_t)m.nbface);
+  Psi.assign(5 * (size_t)n, 1.0);
   double cinf = std::sqrt(g * cfg.p_inf / cfg.rho_inf);
   double vref = std::max(std::sqrt(V2), cinf);
   ref2 = {cfg.rho_inf * cfg.rho_inf, vref * vref, vref * vref, vref * vref, cfg.p_inf * cfg.p_inf};
@@ -75,8 +77,34 @@ static inline void rotate(const Frame& fr, const double* nb, double* ni) {
   ni[2] = -nb[0] * fr.s + nb[2] * fr.c;
 }
 
+// Characteristic far-field ghost state (Riemann invariants; supersonic in/out) for interior state WL.
+void Solver::farfield_state(const double* WL, const double* ni, double vn, double* WR) const {
+  const double gm1 = g - 1.0;
+  double ci = std::sqrt(g * WL[4] / WL[0]);
+  double cinf = std::sqrt(g * Winf[4] / Winf[0]);
+  double uni = WL[1] * ni[0] + WL[2] * ni[1] + WL[3] * ni[2];
+  double uninf = Winf[1] * ni[0] + Winf[2] * ni[1] + Winf[3] * ni[2];
+  double qi = uni - vn, qinf_n = uninf - vn;
+  if (qinf_n <= -cinf) {
+    for (int k = 0; k < 5; ++k) WR[k] = Winf[k];
+  } else if (qi >= ci) {
+    for (int k = 0; k < 5; ++k) WR[k] = WL[k];
+  } else {
+    double Rp = qi + 2.0 * ci / gm1, Rm = qinf_n - 2.0 * cinf / gm1;
+    double qb = 0.5 * (Rp + Rm), cb = 0.25 * gm1 * (Rp - Rm);
+    const double* ref = qb < 0 ? Winf : WL;
+    double unref = qb < 0 ? uninf : uni;
+    double s = ref[4] / std::pow(ref[0], g);
+    double rb = std::pow(cb * cb / (g * s), 1.0 / gm1);
+    double pb = rb * cb * cb / g;
+    WR[0] = rb;
+    for (int d = 0; d < 3; ++d) WR[1 + d] = ref[1 + d] + (qb + vn - unref) * ni[d];
+    WR[4] = pb;
+  }
+}
+
 void Solver::residual(const double* U, const Frame& fr, int order) {
-  const int n = m.ncell, nfi = m.nface, nf = m.nface + m.nbface;
+  const int n = m.ncell, nfi = m.nface, nf = m.nface + m.nbface, nbf = m.nbface;
   const double gm1 = g - 1.0;
   const bool second = order == 2;
   const bool lim = cfg.limiter;
@@ -84,6 +112,9 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
   const double kfac = cfg.venkat_k / cfg.ref_length;
   double* Wp = W.data();
   double* Gp = G.data();
+  double* Wbp = Wb.data();
+  double* Psp = Psi.data();
+  const bool frozen = limiter_frozen;
   double* Fp = flux.data();
   double* Lp = lamA.data();
   double* nIp = nI.data();
@@ -111,6 +142,31 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
       w[4] = gm1 * (u[4] - 0.5 * (u[1] * w[1] + u[2] * w[2] + u[3] * w[3]));
     }
     if (second) {
+      // first-order boundary states (the boundary points of the gradient stencil):
+      // wall/symmetry: cell state with the relative normal velocity removed (= mean of the cell
+      // and its mirror ghost); far field: characteristic state; outflow: the cell state.
+#pragma omp for schedule(static)
+      for (int b = 0; b < nbf; ++b) {
+        const int f = nfi + b, L = m.fL[f], bt = m.btype[b];
+        const double* nb = &m.fn[3 * f];
+        const double* wl = Wp + 5 * L;
+        double* wb = Wbp + 5 * b;
+        if (bt == BC_OUTFLOW) {
+          for (int k = 0; k < 5; ++k) wb[k] = wl[k];
+          continue;
+        }
+        double ni[3];
+        rotate(fr, nb, ni);
+        double vn = fr.vb[0] * nb[0] + fr.vb[1] * nb[1] + fr.vb[2] * nb[2] + fr.om * m.fSg[f];
+        if (bt == BC_WALL || bt == BC_SYMMETRY) {
+          double qr = wl[1] * ni[0] + wl[2] * ni[1] + wl[3] * ni[2] - vn;
+          wb[0] = wl[0];
+          for (int d = 0; d < 3; ++d) wb[1 + d] = wl[1 + d] - qr * ni[d];
+          wb[4] = wl[4];
+        } else {
+          farfield_state(wl, ni, vn, wb);
+        }
+      }
 #pragma omp for schedule(static)
       for (int c = 0; c < n; ++c) {
         const double* wi = Wp + 5 * c;
@@ -119,8 +175,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
         const int h0 = hs[c], h1 = hs[c + 1];
         for (int h = h0; h < h1; ++h) {
           int j = hnb[h];
-          if (j < 0) continue;
-          const double* wj = Wp + 5 * j;
+          const double* wj = j >= 0 ? Wp + 5 * j : Wbp + 5 * (hface[h] - nfi);
           const double* wt = hw + 3 * h;
           for (int k = 0; k < 5; ++k) {
             double d = wj[k] - wi[k];
@@ -132,7 +187,15 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
           }
         }
         double* go = Gp + 15 * c;
-        if (lim) {
+        double* ps = Psp + 5 * c;
+        if (lim && frozen) {
+          for (int k = 0; k < 5; ++k) {
+            double p = ps[k];
+            go[3 * k] = gr[3 * k] * p;
+            go[3 * k + 1] = gr[3 * k + 1] * p;
+            go[3 * k + 2] = gr[3 * k + 2] * p;
+          }
+        } else if (lim) {
           double hk = kfac * m.hcell[c];
           double e3 = hk * hk * hk;
           double psi[5] = {1, 1, 1, 1, 1};
@@ -150,6 +213,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
           }
           for (int k = 0; k < 5; ++k) {
             double p = std::max(0.0, psi[k]);
+            ps[k] = p;
             go[3 * k] = gr[3 * k] * p;
             go[3 * k + 1] = gr[3 * k + 1] * p;
             go[3 * k + 2] = gr[3 * k + 2] * p;
@@ -224,27 +288,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
       } else if (bt == BC_OUTFLOW) {
         for (int k = 0; k < 5; ++k) WR[k] = WL[k];
       } else {  // characteristic far field
-        double ci = std::sqrt(g * WL[4] / WL[0]);
-        double cinf = std::sqrt(g * Winf[4] / Winf[0]);
-        double uni = WL[1] * ni[0] + WL[2] * ni[1] + WL[3] * ni[2];
-        double uninf = Winf[1] * ni[0] + Winf[2] * ni[1] + Winf[3] * ni[2];
-        double qi = uni - vn, qinf_n = uninf - vn;
-        if (qinf_n <= -cinf) {
-          for (int k = 0; k < 5; ++k) WR[k] = Winf[k];
-        } else if (qi >= ci) {
-          for (int k = 0; k < 5; ++k) WR[k] = WL[k];
-        } else {
-          double Rp = qi + 2.0 * ci / gm1, Rm = qinf_n - 2.0 * cinf / gm1;
-          double qb = 0.5 * (Rp + Rm), cb = 0.25 * gm1 * (Rp - Rm);
-          const double* ref = qb < 0 ? Winf : WL;
-          double unref = qb < 0 ? uninf : uni;
-          double s = ref[4] / std::pow(ref[0], g);
-          double rb = std::pow(cb * cb / (g * s), 1.0 / gm1);
-          double pb = rb * cb * cb / g;
-          WR[0] = rb;
-          for (int d = 0; d < 3; ++d) WR[1 + d] = ref[1 + d] + (qb + vn - unref) * ni[d];
-          WR[4] = pb;
-        }
+        farfield_state(WL, ni, vn, WR);
       }
       double F[5], lam;
       if (use_roe) roe(WL, WR, ni, vn, g, F, lam);
@@ -459,6 +503,13 @@ Coeffs Solver::forces() const {
   for (int k = 0; k < 3; ++k) {
     co.c[k] = sf * F[k] / qs;
     co.c[3 + k] = sf * M[k] / (qs * cfg.ref_length);
+  }
+  if (sf > 1.5) {
+    // symmetric half model (symmetry plane y = 0, symmetry_factor 2): the full body has no side
+    // force and no rolling or yawing moment
+    co.c[1] = 0.0;
+    co.c[3] = 0.0;
+    co.c[5] = 0.0;
   }
   return co;
 }

@@ -29,6 +29,10 @@ class Solver {
   Config cfg;
   double g;
   double Winf[5], Uinf[5], qinf;
+  void farfield_state(const double* WL, const double* ni, double vn, double* WR) const;
+  // limiter: Psi (5 per cell) is recomputed by every residual unless limiter_frozen
+  bool limiter_frozen = false;
+  std::vector<double> Psi, Wb;  // limiter values; first-order boundary states (5 per boundary face)
   std::vector<double> W, G, Res, Dsum, flux, lamA, nI, vnf, bp;
   std::vector<double> ref2;  // limiter reference scales^2 per variable
   std::vector<double> blocksum;
