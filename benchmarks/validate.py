@@ -53,20 +53,37 @@ def cone(store: Store, level: str) -> None:
     say(f"  Cp {cp:.4f} ({100 * rec['cp_error']:+.2f} %), shock {shock:.2f} deg")
 
 
+#: extra `fosc sweep` options per solver for the plate. OpenFOAM's default family is explicit
+#: (rhoCentralDyMFoam, ~66 000 sub-steps per cycle on the tiny plate, 10-20 min per cycle and mode on
+#: 2 cores): 2 cycles (fit over the second) at 100 steps per cycle, see docs/openfoam.md.
+PLATE_SWEEP_OPTIONS = {"openfoam": ["--cycles", "2", "--steps-per-cycle", "100"]}
+
+
 def plate(store: Store, level: str, solver: str = "bundled") -> None:
     key = f"plate/{solver}/{level}"
     if store.has(key):
         return
+    from fosc.history import read_history
     from fosc.verification import plate_theory
 
     study = RUNS / f"plate-{solver}-{level}"
     say(f"plate, {solver}, {level}: three modes")
+    extra = PLATE_SWEEP_OPTIONS.get(solver, [])
     wall = fosc("sweep", "--case", str(CASES / "plate.toml"), "--alphas", "0", "--modes", "pitch,plunge,flap",
-                "--level", level, "--solver", solver, "--jobs", "1", "--study", str(study), log=study / "sweep.log")
+                "--level", level, "--solver", solver, "--jobs", "1", *extra, "--study", str(study),
+                log=study / "sweep.log")
     fosc("separate", str(study), log=study / "separate.log")
     row = pd.read_csv(study / "results" / "derivatives.csv").iloc[0]
     theory = plate_theory(1.96, 0.25)
-    rec = {"level": level, "solver": solver, "wall_s": wall}
+    rec = {"level": level, "solver": solver, "wall_s": wall, "sweep_options": extra}
+    # solver wall time per mode from the histories (the sweep skips finished cases, so `wall` may be
+    # only the separation of an earlier sweep's results)
+    import datetime as dt
+
+    for mode in ("pitch", "plunge", "flap"):
+        a = read_history(study / "results" / f"{mode}_a0.h5").attrs
+        rec[f"wall_s_{mode}"] = (dt.datetime.fromisoformat(str(a["finished"]).replace("Z", "+00:00"))
+                                 - dt.datetime.fromisoformat(str(a["started"]).replace("Z", "+00:00"))).total_seconds()
     for name, col in (("Cm_alpha", "Cm_alpha_pitch"), ("Cmq", "Cmq"), ("Cm_alphadot", "Cm_alphadot"),
                       ("damping_sum", "damping_sum")):
         rec[name] = float(row[col])

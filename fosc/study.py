@@ -425,10 +425,17 @@ def run_sweep(spec: CaseSpec, alphas: Sequence[float], modes: Sequence[str], job
                 bars.advance(overall)
             return out
 
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
+        pool = ThreadPoolExecutor(max_workers=jobs)
+        try:
             futures = [pool.submit(one, s) for s in todo]
             for fut in as_completed(futures):
                 result.outcomes.append(fut.result())
+        except BaseException:
+            # Ctrl-C (or any error here): start no further case. The running solvers got the
+            # terminal's SIGINT themselves; their workers write the partial histories.
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     order = {case_name(s.motion.mode, s.motion.alpha_deg): i for i, s in enumerate(specs)}
     result.outcomes.sort(key=lambda o: order.get(o.name, 0))
     return result

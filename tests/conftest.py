@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,34 @@ def solver_available() -> None:
 
     ok, info = BundledAdapter().available()
     assert ok, f"the bundled solver must be built for these tests: {info}"
+
+
+@pytest.fixture(scope="session")
+def anf_tiny_mesh(mesh_cache):
+    """The real gmsh mesh of the smoke spec (ANF, tiny level), built once per test session in
+    the shared mesh cache; pass it as `mesh=` to fosc.study.run_case or seed a study with it."""
+    from fosc.study import Study, build_case_mesh
+
+    return build_case_mesh(load_spec("smoke"), Study(mesh_cache))
+
+
+def seed_study_mesh(study_dir: Path, mesh) -> Path:
+    """Copy a cached mesh into STUDY/meshes/ so that `fosc` commands run in that study find it in
+    their mesh cache (same hash) instead of running gmsh again."""
+    dest = Path(study_dir) / "meshes" / mesh.directory.name
+    if not dest.exists():
+        shutil.copytree(mesh.directory, dest)
+    return dest
+
+
+def spec_with_settings(case: str = "smoke", **settings):
+    """A packaged spec with some [solver.settings] changed (validated like a TOML file)."""
+    from fosc.spec import validate_spec
+
+    spec = load_spec(case)
+    data = spec.to_dict()
+    data["solver"]["settings"] = {**data["solver"]["settings"], **settings}
+    return validate_spec(data, source=spec.source)
 
 
 def real_job(case: str, mode: str, alpha_deg: float, study_dir: Path, mesh_root: Path, **overrides):

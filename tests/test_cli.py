@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import hashlib
+import json
+import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -187,33 +190,179 @@ def test_doctor_lists_solvers():
     assert "gmsh" in r.stdout
 
 
-def test_run_and_separate_with_a_stand_in_solver(tmp_path, monkeypatch):
-    """Wiring of `fosc run` -> history -> `fosc separate`, no gmsh and no C++ (see test_study)."""
-    from test_study import FAKE_SOLVER, FakeMesh  # the same stand-ins (tests/ is on sys.path)
-    from fosc import study as fstudy
+def test_issue2_run_skip_and_separate_with_the_real_solver(tmp_path, anf_tiny_mesh, solver_available):
+    """`fosc run` -> history -> `fosc separate` with the bundled solver on the tiny ANF mesh
+    (the study's mesh cache is seeded with the session's gmsh mesh)."""
+    import pandas as pd
 
-    exe = tmp_path / "fosc-solver"
-    exe.write_text(FAKE_SOLVER)
-    exe.chmod(0o755)
-    monkeypatch.setenv("FOSC_SOLVER_BIN", str(exe))
+    from conftest import seed_study_mesh
+    from fosc.history import read_history
 
-    def fake_mesh(spec, st, progress=None, force=False):
-        d = st.meshes / "anf-tiny-0123456789ab"
-        d.mkdir(parents=True, exist_ok=True)
-        return FakeMesh(su2=d / "mesh.su2", msh=d / "mesh.msh", directory=d)
-
-    monkeypatch.setattr(fstudy, "build_case_mesh", fake_mesh)
     st = tmp_path / "st"
-    runner = CliRunner()
-    for mode in ("pitch", "plunge", "flap"):
-        r = runner.invoke(app, ["run", "--case", "smoke", "--mode", mode, "--alpha", "0",
-                                "--steps-per-cycle", "32", "--cycles", "3", "--study", str(st)])
-        assert r.exit_code == 0, r.output
-        assert (st / "results" / f"{mode}_a0.h5").exists()
-    r = runner.invoke(app, ["run", "--case", "smoke", "--mode", "pitch", "--alpha", "0",
-                            "--steps-per-cycle", "32", "--cycles", "3", "--study", str(st)])
-    assert r.exit_code == 0 and "skipped" in r.stdout
-    pytest.importorskip("fosc.separate")
-    r = runner.invoke(app, ["separate", str(st)])
-    assert r.exit_code == 0, r.output
-    assert (st / "results" / "derivatives.csv").exists()
+    seed_study_mesh(st, anf_tiny_mesh)
+    for mode in ("pitch", "plunge"):
+        r = invoke("run", "--case", "smoke", "--mode", mode, "--alpha", "0", "--study", st)
+        assert r.returncode == 0, (r.stdout, r.stderr)
+        assert f"{mode}_a0: complete, 24 rows -> " in r.stdout
+        assert "fit over 1 cycle(s): " in r.stdout and "Cm_alpha = -" in r.stdout
+        assert read_history(st / "results" / f"{mode}_a0.h5").complete
+    assert [p.name for p in (st / "meshes").iterdir()] == [anf_tiny_mesh.directory.name]  # no new mesh
+    stamp = (st / "results" / "pitch_a0.h5").stat().st_mtime_ns
+    r = invoke("run", "--case", "smoke", "--mode", "pitch", "--alpha", "0", "--study", st)
+    assert r.returncode == 0 and "skipped" in r.stdout and "--force" in r.stdout
+    assert (st / "results" / "pitch_a0.h5").stat().st_mtime_ns == stamp
+    r = invoke("separate", st)
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    der = pd.read_csv(st / "results" / "derivatives.csv")
+    assert len(der) == 1 and der["alpha_deg"].iloc[0] == 0
+    for col in ("Cm_alpha_pitch", "damping_sum", "Cm_alphadot", "Cmq"):
+        assert math.isfinite(der[col].iloc[0]), col
+    assert der["Cm_alpha_pitch"].iloc[0] < 0 and der["damping_sum"].iloc[0] < 0
+    assert (st / "results" / "fits.csv").exists() and (st / "results" / "derivatives.h5").exists()
+
+
+def test_issue2_sweep_with_a_diverging_case_exits_3_and_keeps_the_rest(tmp_path, anf_tiny_mesh,
+                                                                       solver_available):
+    """A real divergence in the time-accurate phase (LU-SGS omega 0.05, CFL 1e4) while the steady
+    case, which never runs inner iterations, completes."""
+    from conftest import seed_study_mesh
+    from fosc.history import read_history
+
+    def unstable(d):
+        d["solver"]["settings"].update(lusgs_omega=0.05, cfl_min=1.0, cfl_max=2.0, cfl_inner=1e4)
+
+    case = spec_file(tmp_path, unstable)
+    st = tmp_path / "st"
+    seed_study_mesh(st, anf_tiny_mesh)
+    r = invoke("sweep", "--case", case, "--modes", "steady,pitch", "--alphas", "0", "--study", st)
+    assert r.returncode == 3, (r.stdout, r.stderr)
+    assert "1 done, 0 skipped, 1 failed" in r.stdout
+    assert "error: 1 of 2 case(s) failed: pitch_a0" in r.stderr and "hint: " in r.stderr
+    assert "diverged at time step" in r.stderr
+    assert read_history(st / "results" / "steady_a0.h5").complete
+    assert not read_history(st / "results" / "pitch_a0.h5").complete
+    r = invoke("separate", st)
+    assert "skipped (incomplete history)" in r.stderr and "pitch_a0.h5" in r.stderr
+
+
+def _rows(csv: Path) -> int:
+    try:
+        return max(0, len(csv.read_text().splitlines()) - 1)
+    except FileNotFoundError:
+        return 0
+
+
+@pytest.mark.parametrize("how", ["ctrl-c", "kill"])
+def test_issue2_interrupted_run_resumes_from_checkpoint(tmp_path, anf_tiny_mesh, solver_available, how):
+    """`fosc run` stopped a few time steps in (ctrl-c: SIGINT to fosc; kill: SIGKILL to fosc and the
+    solver, like a crash), then the same command again: it resumes from checkpoint.bin and ends
+    with one row per time step, the rows before the checkpoint unchanged."""
+    import signal
+    import time
+
+    import numpy as np
+    import pandas as pd
+
+    from conftest import seed_study_mesh
+    from fosc.history import read_history
+
+    st = tmp_path / "st"
+    seed_study_mesh(st, anf_tiny_mesh)
+    n_steps, every = 2 * 24, 6  # smoke spec: checkpoint_every = 6
+    cmd = [fosc_exe(), "run", "--case", "smoke", "--mode", "pitch", "--alpha", "0",
+           "--steps-per-cycle", "24", "--threads", "1", "--study", str(st)]
+    case_dir = st / "cases" / "pitch_a0"
+    csv = case_dir / "history.csv"
+    with open(tmp_path / "out1", "w") as out, open(tmp_path / "err1", "w") as err:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 120
+            while _rows(csv) < every + 2 and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.005)
+            assert proc.poll() is None, "fosc run ended before it could be interrupted"
+            if how == "ctrl-c":
+                proc.send_signal(signal.SIGINT)
+            else:
+                os.killpg(proc.pid, signal.SIGKILL)
+            rc = proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+    time.sleep(0.3)
+    before = pd.read_csv(csv)
+    time.sleep(0.3)
+    assert len(pd.read_csv(csv)) == len(before), "the solver kept running after fosc stopped"
+    assert every + 2 <= len(before) < n_steps
+    assert (case_dir / "checkpoint.bin").exists()
+    hist = st / "results" / "pitch_a0.h5"
+    if how == "ctrl-c":
+        assert rc == 130
+        stderr = (tmp_path / "err1").read_text()
+        assert "error: interrupted" in stderr and "hint: re-run the same command" in stderr
+        partial = read_history(hist)
+        assert not partial.complete and partial.attrs["status"] == "incomplete: interrupted"
+        assert len(partial.data) == len(before)
+    else:
+        assert rc == -signal.SIGKILL
+        assert not hist.exists()  # nothing had the chance to write it
+        assert json.loads((case_dir / "case.json").read_text())["status"] == "running"
+
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    assert f"pitch_a0: complete, {n_steps} rows" in r.stdout
+    assert "restart = 1" in (case_dir / "solver.cfg").read_text()
+    log = (case_dir / "solver.log").read_text()
+    m = re.search(r"restart from checkpoint.bin: phase unsteady, step (\d+)", log)
+    assert m, log[-2000:]
+    k = int(m.group(1))
+    assert k % every == 0 and every <= k <= len(before)
+    h = read_history(hist)
+    assert h.complete and len(h.data) == n_steps
+    np.testing.assert_array_equal(h.data["step"], np.arange(1, n_steps + 1))
+    dt = np.diff(h.data["time"].to_numpy())
+    np.testing.assert_allclose(dt, dt[0], rtol=1e-9)
+    for col in ("time", "Cm", "CN", "CA", "res_final"):  # the steps before the checkpoint are kept
+        np.testing.assert_array_equal(h.data[col].to_numpy()[:k], before[col].to_numpy()[:k], err_msg=col)
+    assert np.isfinite(h.data["Cm"]).all()
+
+
+def test_issue2_interrupted_sweep_starts_no_further_case_and_resumes(tmp_path, anf_tiny_mesh,
+                                                                      solver_available):
+    """Ctrl-C in a terminal (SIGINT to the whole foreground process group) during the first case of
+    `fosc sweep`: it stops at once (exit 130) instead of going on with the queued cases; the same
+    command again resumes the interrupted case from its checkpoint and runs the rest."""
+    import signal
+    import time
+
+    from conftest import seed_study_mesh
+    from fosc.history import read_history
+
+    st = tmp_path / "st"
+    seed_study_mesh(st, anf_tiny_mesh)
+    cmd = [fosc_exe(), "sweep", "--case", "smoke", "--modes", "pitch,flap", "--alphas", "0", "--jobs", "1",
+           "--study", str(st)]
+    csv = st / "cases" / "pitch_a0" / "history.csv"
+    with open(tmp_path / "err1", "w") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 120
+            while _rows(csv) < 8 and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.005)
+            assert proc.poll() is None, "fosc sweep ended before it could be interrupted"
+            os.killpg(proc.pid, signal.SIGINT)
+            rc = proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+    assert rc == 130 and "error: interrupted" in (tmp_path / "err1").read_text()
+    assert not (st / "cases" / "flap_a0").exists()  # the queued case was not started
+    partial = read_history(st / "results" / "pitch_a0.h5")
+    assert not partial.complete and 8 <= len(partial.data) < 24
+
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    assert "2 done, 0 skipped, 0 failed" in r.stdout
+    assert "restart from checkpoint.bin: phase unsteady" in (st / "cases" / "pitch_a0" / "solver.log").read_text()
+    for name in ("pitch_a0", "flap_a0"):
+        h = read_history(st / "results" / f"{name}.h5")
+        assert h.complete and len(h.data) == 24, name

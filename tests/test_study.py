@@ -1,120 +1,59 @@
-"""fosc.study: the study directory, run_case and run_sweep, with a stand-in solver binary that
-follows the bundled solver contract (docs/design.md) and a stand-in mesh (no gmsh, no C++)."""
+"""fosc.study (issue 2 workflow): the study directory, run_case and run_sweep, with the real
+bundled solver on the real gmsh mesh of the smoke spec (ANF, tiny level, 2 cycles x 12 steps).
+
+Failures are genuine: a divergence comes from an unstable LU-SGS setting (lusgs_omega well below
+1 with a huge CFL), not from a stand-in program."""
 from __future__ import annotations
 
 import json
 import math
 import os
-import sys
-import textwrap
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from conftest import seed_study_mesh, spec_with_settings
 from fosc import study as fstudy
 from fosc.errors import FoscError, SolverError
-from fosc.spec import apply_overrides, load_spec
+from fosc.motion import Kinematics, time_levels
+from fosc.spec import load_spec
 
-FAKE_SOLVER = textwrap.dedent(r'''
-    #!PYTHON
-    """Stand-in for fosc-solver: reads the config and motion.csv, writes history.csv with a linear
-    pitching moment, PROGRESS lines, checkpoints; FAKE_FAIL_AT=<step> diverges (exit 3) there."""
-    import csv, math, os, sys
-    if sys.argv[1:] == ["--version"]:
-        print("fake-solver 1.0"); sys.exit(0)
-    cfg = {}
-    for line in open(sys.argv[1]):
-        line = line.split("#", 1)[0].strip()
-        if line:
-            k, v = (s.strip() for s in line.split("=", 1))
-            cfg[k] = v
-    for key in ("mesh", "rho_inf", "p_inf", "u_inf", "w_inf", "ref_length", "unsteady", "restart"):
-        if key not in cfg:
-            print(f"error: missing key {key}"); sys.exit(2)
-    V = math.hypot(float(cfg["u_inf"]), float(cfg["w_inf"]))
-    a0 = math.atan2(float(cfg["w_inf"]), float(cfg["u_inf"]))
-    L = float(cfg["ref_length"])
-    fail_at = int(os.environ.get("FAKE_FAIL_AT", "-1"))
-    header = "step,time,inner_iters,res_initial,res_final,CA,CY,CN,Cl,Cn,Cm\n"
-    if cfg["unsteady"] == "0":
-        n = int(cfg["steady_max_iter"])
-        with open("history.csv", "w") as h:
-            h.write(header)
-            for i in range(1, n + 1):
-                h.write(f"{i},0,1,1,{10.0**-i},0.3,0,{2*a0},0,0,{-0.5*a0}\n")
-                print(f"PROGRESS {i} {n} {10.0**-i}", flush=True)
-        sys.exit(0)
-    rows = list(csv.DictReader(open(cfg["motion_file"])))
-    n_steps = int(cfg["n_steps"])
-    start = 1
-    if cfg["restart"] == "1" and os.path.exists("checkpoint.bin"):
-        start = int(open("checkpoint.bin").read()) + 1
-        mode = "a"
-    else:
-        mode = "w"
-    def alpha(r):
-        wx = V * math.cos(a0) - float(r["vx"]); wz = V * math.sin(a0) - float(r["vz"])
-        return math.atan2(wz, wx) + float(r["theta"])
-    with open("history.csv", mode) as h:
-        if mode == "w":
-            h.write(header)
-        for n in range(start, n_steps + 1):
-            if n == fail_at:
-                print(f"error: diverged at step {n} (residual NaN)", flush=True); sys.exit(3)
-            r, rp = rows[n], rows[n - 1]
-            t, dt = float(r["time"]), float(r["time"]) - float(rp["time"])
-            a, ad = alpha(r), (alpha(r) - alpha(rp)) / dt
-            q = float(r["theta_dot"])
-            cm = -16.5 * (a - a0) - 100.0 * q * L / (2 * V) - 50.0 * ad * L / (2 * V)
-            h.write(f"{n},{t!r},3,1e-2,1e-5,0.3,0,{2*a},0,0,{cm!r}\n"); h.flush()
-            print(f"PROGRESS {n} {n_steps} 1e-5", flush=True)
-            if n % int(cfg.get("checkpoint_every", "50")) == 0:
-                open("checkpoint.bin", "w").write(str(n))
-    open("checkpoint.bin", "w").write(str(n_steps))
-    open("solution.bin", "w").write("x")
-''').lstrip().replace("#!PYTHON", "#!" + sys.executable)
+pytestmark = pytest.mark.usefixtures("solver_available")
 
-
-@dataclass
-class FakeMesh:
-    su2: Path
-    msh: Path
-    hash: str = "0123456789ab"
-    n_cells: int = 10
-    stats: dict = field(default_factory=dict)
-    markers: list = field(default_factory=lambda: ["farfield", "outflow", "symmetry", "wall"])
-    symmetry_factor: float = 2.0
-    span: float | None = None
-    directory: Path | None = None
-    cached: bool = True
-
-
-@pytest.fixture()
-def fake_solver(tmp_path, monkeypatch):
-    exe = tmp_path / "bin" / "fosc-solver"
-    exe.parent.mkdir()
-    exe.write_text(FAKE_SOLVER)
-    exe.chmod(0o755)
-    monkeypatch.setenv("FOSC_SOLVER_BIN", str(exe))
-    monkeypatch.delenv("FAKE_FAIL_AT", raising=False)
-    calls = []
-
-    def fake_mesh(spec, study, progress=None, force=False):
-        calls.append(spec.mesh.level)
-        d = study.meshes / f"{spec.body.kind}-{spec.mesh.level}-0123456789ab"
-        d.mkdir(parents=True, exist_ok=True)
-        (d / "mesh.su2").write_text("NDIME= 3\n")
-        return FakeMesh(su2=d / "mesh.su2", msh=d / "mesh.msh", directory=d)
-
-    monkeypatch.setattr(fstudy, "build_case_mesh", fake_mesh)
-    return calls
+N_STEPS = 2 * 12  # smoke spec: cycles x steps_per_cycle
+#: the steady phase is stable (CFL 1..2) but the dual-time inner iterations are not: LU-SGS with
+#: omega = 0.05 and CFL 1e4 has almost no diagonal, so the first physical step blows up
+UNSTABLE_INNER = dict(lusgs_omega=0.05, cfl_min=1.0, cfl_max=2.0, cfl_inner=1e4)
+#: unstable from the first pseudo-time iterations: a steady solve diverges after a few of them
+UNSTABLE_STEADY = dict(lusgs_omega=0.1, cfl_min=10.0, cfl_max=10.0)
 
 
 @pytest.fixture()
 def smoke():
-    return apply_overrides(load_spec("smoke"), cycles=3, steps_per_cycle=16, level="tiny")
+    return load_spec("smoke")
+
+
+@pytest.fixture(scope="module")
+def pitch10(tmp_path_factory, anf_tiny_mesh, solver_available):
+    """One real pitch case at alpha 10 deg, shared by the read-only checks below."""
+    root = tmp_path_factory.mktemp("pitch10") / "st"
+    out = fstudy.run_case(load_spec("smoke"), "pitch", 10.0, root, mesh=anf_tiny_mesh)
+    return root, out
+
+
+def solver_version() -> str:
+    from fosc.solver_adapters.bundled import BundledAdapter
+
+    return BundledAdapter().available()[1]
+
+
+def expected_kinematics(spec, mode: str, alpha0_deg: float):
+    flow = spec.flow_state()
+    omega = spec.omega
+    kin = Kinematics.for_mode(mode, math.radians(alpha0_deg), math.radians(spec.motion.amplitude_deg),
+                              omega, flow.velocity)
+    return kin, time_levels(omega, spec.motion.cycles, spec.motion.steps_per_cycle)[1:]
 
 
 def test_case_names():
@@ -139,11 +78,12 @@ def test_parse_list():
         fstudy.parse_list("0,ten")
 
 
-def test_run_case_writes_history_with_provenance(tmp_path, fake_solver, smoke):
+def test_issue2_run_case_writes_history_with_provenance(pitch10, anf_tiny_mesh, smoke):
     from fosc.history import read_history
 
-    out = fstudy.run_case(smoke, "pitch", 10.0, tmp_path / "st")
-    assert out.status == "done" and out.history == tmp_path / "st" / "results" / "pitch_a10.h5"
+    root, out = pitch10
+    assert out.status == "done" and out.history == root / "results" / "pitch_a10.h5"
+    assert out.n_rows == N_STEPS
     h = read_history(out.history)
     assert h.complete and h.attrs["status"] == "complete"
     for key in ("case", "mode", "alpha0", "amplitude", "omega", "frequency_hz", "reduced_frequency",
@@ -151,116 +91,228 @@ def test_run_case_writes_history_with_provenance(tmp_path, fake_solver, smoke):
                 "steps_per_cycle", "transient_cycles", "solver", "solver_version", "fosc_version",
                 "mesh_hash", "case_spec", "started", "finished", "source"):
         assert key in h.attrs, key
-    assert h.attrs["solver_version"] == "fake-solver 1.0" and h.attrs["mesh_hash"] == "0123456789ab"
+    assert h.attrs["solver"] == "bundled" and h.attrs["source"] == "solver"
+    assert h.attrs["solver_version"] == solver_version() and h.attrs["solver_version"].startswith("fosc-solver")
+    assert h.attrs["mesh_hash"] == anf_tiny_mesh.hash
     assert h.attrs["alpha0"] == pytest.approx(math.radians(10.0))
+    assert h.attrs["omega"] == pytest.approx(smoke.omega)
     assert json.loads(h.attrs["case_spec"])["motion"]["alpha_deg"] == 10.0
-    assert len(h.data) == 3 * 16
-    # the motion signals come from fosc.motion at the history times
+    assert h.attrs["started"] <= h.attrs["finished"]
+    assert len(h.data) == N_STEPS
+
+    # the motion columns are those of fosc.motion at the solver's time levels ...
+    kin, times = expected_kinematics(smoke, "pitch", 10.0)
     t = h.data["time"].to_numpy()
-    A, w = math.radians(1.0), h.attrs["omega"]
-    assert np.allclose(h.data["theta"], A * np.sin(w * t))
-    assert np.allclose(h.data["alpha"], math.radians(10) + A * np.sin(w * t))
-    assert np.allclose(h.data["q"], A * w * np.cos(w * t))
-    case_json = json.loads((tmp_path / "st" / "cases" / "pitch_a10" / "case.json").read_text())
-    assert case_json["status"] == "complete" and case_json["mesh"]["hash"] == "0123456789ab"
-    # everything is inside the study
-    assert {p.name for p in (tmp_path / "st").iterdir()} <= {"meshes", "cases", "results", "report"}
+    np.testing.assert_allclose(t, times, rtol=1e-12)
+    sig = kin.signals(times)
+    for col in ("theta", "alpha", "theta_dot", "alpha_dot", "q", "h", "h_dot"):
+        np.testing.assert_allclose(h.data[col], sig[col], rtol=1e-12, atol=1e-15, err_msg=col)
+    A, w = math.radians(1.0), h.attrs["omega"]  # ... which for pitch are these closed forms
+    np.testing.assert_allclose(h.data["theta"], A * np.sin(w * t), atol=1e-14)
+    np.testing.assert_allclose(h.data["alpha"], math.radians(10) + A * np.sin(w * t), atol=1e-14)
+    np.testing.assert_allclose(h.data["q"], A * w * np.cos(w * t), rtol=1e-12, atol=1e-12)
+
+    # ... and the same motion the solver was given (motion.csv, rows 1..N)
+    case_dir = root / "cases" / "pitch_a10"
+    motion = pd.read_csv(case_dir / "motion.csv")
+    assert len(motion) == N_STEPS + 1
+    np.testing.assert_allclose(motion["theta"].to_numpy()[1:], h.data["theta"], rtol=1e-15, atol=1e-17)
+    # the coefficients are the solver's, unchanged
+    raw = pd.read_csv(case_dir / "history.csv")
+    for col in ("Cm", "CN", "CA", "res_final", "inner_iters"):
+        np.testing.assert_array_equal(h.data[col].to_numpy(), raw[col].to_numpy(), err_msg=col)
+    assert np.isfinite(h.data[["Cm", "CN", "CA"]].to_numpy()).all()
+    assert h.data["Cm"].std() > 0  # the moment responds to the motion
+
+    case_json = json.loads((case_dir / "case.json").read_text())
+    assert case_json["status"] == "complete" and case_json["mesh"]["hash"] == anf_tiny_mesh.hash
+    assert case_json["rows"] == N_STEPS and case_json["n_steps"] == N_STEPS
+    # everything is inside the study (the mesh came from the shared cache, so no meshes/ here)
+    assert {p.name for p in root.iterdir()} <= {"meshes", "cases", "results", "report"}
 
 
-def test_run_case_fit_recovers_the_fake_derivatives(tmp_path, fake_solver, smoke):
-    fit_mod = pytest.importorskip("fosc.fit")
+def test_issue2_real_pitch_run_gives_a_stable_static_derivative(tmp_path, anf_tiny_mesh):
+    """The ANF about 6.1 d at alpha 0 is statically and dynamically stable: the in-phase part of
+    Cm opposes theta (Cm_alpha < 0) and the quadrature part opposes q (Cmq + Cm_alphadot < 0).
+    Checked on the last cycle by Fourier projection, independently of fosc.fit, then with the fit."""
+    from fosc.fit import fit_case
     from fosc.history import read_history
 
-    spec = apply_overrides(smoke, steps_per_cycle=200)
-    out = fstudy.run_case(spec, "pitch", 0.0, tmp_path / "st")
-    fit = fit_mod.fit_case(read_history(out.history))
-    assert fit.coefficients["Cm_alpha"] == pytest.approx(-16.5, rel=2e-2)
-    assert fit.coefficients["damping_sum"] == pytest.approx(-150.0, rel=5e-2)
-
-
-def test_completed_case_is_skipped_unless_forced(tmp_path, fake_solver, smoke):
-    first = fstudy.run_case(smoke, "plunge", 0.0, tmp_path / "st")
-    stamp = first.history.stat().st_mtime_ns
-    again = fstudy.run_case(smoke, "plunge", 0.0, tmp_path / "st")
-    assert again.status == "skipped" and first.history.stat().st_mtime_ns == stamp
-    forced = fstudy.run_case(smoke, "plunge", 0.0, tmp_path / "st", force=True)
-    assert forced.status == "done"
-
-
-def test_steady_history_is_per_iteration(tmp_path, fake_solver, smoke):
-    from fosc.history import read_history
-
-    out = fstudy.run_case(smoke, "steady", 5.0, tmp_path / "st")
+    spec = load_spec("smoke")
+    out = fstudy.run_case(spec, "pitch", 0.0, tmp_path / "st", mesh=anf_tiny_mesh)
     h = read_history(out.history)
-    n = smoke.solver.settings["steady_max_iter"]
-    assert out.name == "steady_a5" and len(h.data) == n
-    assert np.allclose(h.data["time"], np.arange(1, n + 1))
-    assert np.allclose(h.data["alpha"], math.radians(5.0)) and np.allclose(h.data["theta"], 0.0)
+    n = spec.motion.steps_per_cycle
+    last = h.data.iloc[-n:]  # one whole period, uniformly sampled
+    w, A, k = h.attrs["omega"], h.attrs["amplitude"], h.attrs["reduced_frequency"]
+    t, cm = last["time"].to_numpy(), last["Cm"].to_numpy()
+    assert np.isfinite(cm).all()
+    in_phase = 2.0 / n * np.sum(cm * np.sin(w * t)) / A  # ~ Cm_alpha
+    quadrature = 2.0 / n * np.sum(cm * np.cos(w * t)) / (k * A)  # ~ Cmq + Cm_alphadot
+    assert in_phase < 0, f"Cm rises with theta: {in_phase:.3g} per rad"
+    assert quadrature < 0, f"pitch damping of the wrong sign: {quadrature:.3g}"
+    assert np.ptp(cm) > 0.05
+
+    fit = fit_case(h)
+    c = fit.coefficients
+    assert all(math.isfinite(c[key]) for key in ("Cm0", "Cm_alpha", "damping_sum"))
+    assert c["Cm_alpha"] < 0 and c["damping_sum"] < 0
+    assert c["Cm_alpha"] == pytest.approx(in_phase, rel=0.05)
+    assert c["damping_sum"] == pytest.approx(quadrature, rel=0.05)
+    assert fit.r2 > 0.99 and fit.n_cycles == spec.motion.cycles - spec.motion.transient_cycles
 
 
-def test_failed_case_keeps_partial_history_and_resumes(tmp_path, fake_solver, smoke, monkeypatch):
+def test_issue2_completed_case_is_skipped_unless_forced(tmp_path, anf_tiny_mesh, smoke):
     from fosc.history import read_history
 
-    monkeypatch.setenv("FAKE_FAIL_AT", "40")
+    st = tmp_path / "st"
+    first = fstudy.run_case(smoke, "plunge", 0.0, st, mesh=anf_tiny_mesh)
+    assert first.status == "done"
+    stamp = first.history.stat().st_mtime_ns
+    case_dir = st / "cases" / "plunge_a0"
+    log_size = (case_dir / "solver.log").stat().st_size
+    again = fstudy.run_case(smoke, "plunge", 0.0, st, mesh=anf_tiny_mesh)
+    assert again.status == "skipped" and first.history.stat().st_mtime_ns == stamp
+    assert (case_dir / "solver.log").stat().st_size == log_size  # the solver did not run
+    forced = fstudy.run_case(smoke, "plunge", 0.0, st, force=True, mesh=anf_tiny_mesh)
+    assert forced.status == "done" and first.history.stat().st_mtime_ns != stamp
+    # forced means from scratch: the old checkpoint was not resumed
+    assert "restart = 0" in (case_dir / "solver.cfg").read_text()
+    assert "restart from checkpoint" not in (case_dir / "solver.log").read_text()
+    h = read_history(forced.history)
+    assert h.complete and len(h.data) == N_STEPS
+    kin, times = expected_kinematics(smoke, "plunge", 0.0)
+    sig = kin.signals(times)
+    np.testing.assert_allclose(h.data["theta"], 0.0, atol=0)
+    for col in ("alpha", "alpha_dot", "h", "h_dot"):
+        np.testing.assert_allclose(h.data[col], sig[col], rtol=1e-12, atol=1e-15, err_msg=col)
+
+
+def test_issue2_steady_history_is_per_iteration(tmp_path, anf_tiny_mesh, smoke):
+    from fosc.history import read_history
+
+    out = fstudy.run_case(smoke, "steady", 5.0, tmp_path / "st", mesh=anf_tiny_mesh)
+    h = read_history(out.history)
+    n_max = smoke.solver.settings["steady_max_iter"]
+    n = len(h.data)
+    assert out.name == "steady_a5" and h.complete and h.attrs["mode"] == "steady"
+    raw = pd.read_csv(tmp_path / "st" / "cases" / "steady_a5" / "history.csv")
+    assert n == len(raw) and 1 < n <= n_max
+    if n < n_max:  # stopped early only because it converged
+        assert h.data["res_final"].iloc[-1] <= smoke.solver.settings["steady_tol"] * h.data["res_final"].iloc[0]
+    np.testing.assert_array_equal(h.data["time"], np.arange(1, n + 1))
+    np.testing.assert_allclose(h.data["alpha"], math.radians(5.0))
+    np.testing.assert_allclose(h.data[["theta", "q", "h", "h_dot"]], 0.0)
+    np.testing.assert_array_equal(h.data["Cm"], raw["Cm"])
+    assert np.isfinite(h.data["Cm"]).all()
+    assert h.attrs["omega"] == 0.0 and h.attrs["cycles"] == 0
+
+
+def test_issue2_diverged_case_keeps_partial_history(tmp_path, anf_tiny_mesh):
+    """A real divergence (unstable LU-SGS settings): exit code 3, the rows so far kept as an
+    incomplete history; with the cause fixed the same case runs from scratch and completes."""
+    from fosc.history import read_history
+
+    st = tmp_path / "st"
+    bad = spec_with_settings(**UNSTABLE_STEADY)
     with pytest.raises(SolverError) as info:
-        fstudy.run_case(smoke, "flap", 20.0, tmp_path / "st")
+        fstudy.run_case(bad, "steady", 0.0, st, mesh=anf_tiny_mesh)
     assert info.value.exit_code == 3 and "diverged" in info.value.message
-    path = tmp_path / "st" / "results" / "flap_a20.h5"
+    assert "steady_a0" in info.value.message and "cfl" in info.value.hint
+    path = st / "results" / "steady_a0.h5"
     h = read_history(path)
     assert not h.complete and h.attrs["status"].startswith("incomplete: ")
-    assert len(h.data) == 39
-    case_dir = tmp_path / "st" / "cases" / "flap_a20"
-    assert (case_dir / "checkpoint.bin").exists() and (case_dir / "solver.log").exists()
-    # same command again: the bundled adapter restarts from the checkpoint (step 36)
-    monkeypatch.delenv("FAKE_FAIL_AT")
-    out = fstudy.run_case(smoke, "flap", 20.0, tmp_path / "st")
-    h = read_history(out.history)
-    assert h.complete and len(h.data) == 48
-    assert np.allclose(np.diff(h.data["time"]), h.data["time"].iloc[0])  # no duplicated or missing step
-    assert "restart = 1" in (case_dir / "solver.cfg").read_text()
+    assert "diverged" in h.attrs["status"]
+    case_dir = st / "cases" / "steady_a0"
+    raw = pd.read_csv(case_dir / "history.csv")
+    n = len(h.data)
+    assert n == len(raw) and 2 <= n < bad.solver.settings["steady_max_iter"]
+    res = h.data["res_final"].to_numpy()
+    assert np.isfinite(res[:-1]).all() and np.isfinite(h.data["Cm"].to_numpy()[:-1]).all()
+    assert not np.isfinite(res[-1]) or res[-1] > 1e8 * res[0]  # the solver's divergence test
+    assert "diverged" in (case_dir / "solver.log").read_text()
+    case_json = json.loads((case_dir / "case.json").read_text())
+    assert case_json["status"].startswith("incomplete: ") and "diverged" in case_json["status"]
+    assert case_json["spec"]["solver"]["settings"]["lusgs_omega"] == UNSTABLE_STEADY["lusgs_omega"]
+
+    good = load_spec("smoke")
+    out = fstudy.run_case(good, "steady", 0.0, st, mesh=anf_tiny_mesh)
+    assert out.status == "done"
+    assert "restart = 0" in (case_dir / "solver.cfg").read_text()  # a new config is never resumed
+    h = read_history(path)
+    assert h.complete and np.isfinite(h.data["Cm"]).all() and len(h.data) > n
 
 
-def test_bad_input_fails_before_any_write(tmp_path, fake_solver, smoke):
+def test_bad_input_fails_before_any_write(tmp_path, smoke):
     st = tmp_path / "st"
     for kw in (dict(mode="roll", alpha0_deg=0.0), dict(mode="pitch", alpha0_deg=95.0)):
         with pytest.raises(FoscError) as info:
             fstudy.run_case(smoke, study_dir=st, **kw)
         assert info.value.exit_code == 2
-    assert not st.exists() and fake_solver == []
+    with pytest.raises(FoscError) as info:
+        spec_with_settings(lusgs_omega=0.0)
+    assert info.value.exit_code == 2 and "lusgs_omega" in info.value.message
+    assert not st.exists()  # no mesh, no case directory, nothing
 
 
-def test_sweep_runs_every_case_and_reports_failures(tmp_path, fake_solver, smoke, monkeypatch):
+def test_issue2_sweep_reports_a_failed_case_and_keeps_the_others(tmp_path, anf_tiny_mesh, monkeypatch):
+    """jobs = 2: one mesh for every case (from the study's cache), threads split between the jobs;
+    the time-accurate cases diverge for real while the steady one completes; after the fix the
+    re-run skips the finished case and completes the failed ones."""
     from fosc.history import read_history
 
     st = tmp_path / "st"
-    # fail exactly one case: the fake diverges when the motion file has a plunge at 10 deg
-    real_run = fstudy.run_case
+    seed_study_mesh(st, anf_tiny_mesh)
+    mesh_calls = []  # a call counter around the real mesh stage (gmsh must not run per case)
+    real_build = fstudy.build_case_mesh
 
-    def run_case(spec, mode, alpha, *a, **kw):
-        if (mode, alpha) == ("plunge", 10.0):
-            raise SolverError("case plunge_a10: diverged", "lower the CFL")
-        return real_run(spec, mode, alpha, *a, **kw)
+    def counted_build(spec, study, *args, **kwargs):
+        mesh_calls.append(spec.motion.mode)
+        return real_build(spec, study, *args, **kwargs)
 
-    monkeypatch.setattr(fstudy, "run_case", run_case)
-    res = fstudy.run_sweep(smoke, [0.0, 10.0], ["pitch", "plunge"], jobs=2, study_dir=st, show_progress=False)
-    assert [o.name for o in res.outcomes] == ["pitch_a0", "plunge_a0", "pitch_a10", "plunge_a10"]
-    assert [o.status for o in res.outcomes] == ["done", "done", "done", "failed"]
-    assert len(fake_solver) == 1  # one mesh for the whole sweep
-    assert all(read_history(o.history).complete for o in res.done)
-    monkeypatch.setattr(fstudy, "run_case", real_run)
-    again = fstudy.run_sweep(smoke, [0.0, 10.0], ["pitch", "plunge"], jobs=2, study_dir=st, show_progress=False)
-    assert [o.status for o in again.outcomes] == ["skipped", "skipped", "skipped", "done"]
+    monkeypatch.setattr(fstudy, "build_case_mesh", counted_build)
+    bad = spec_with_settings(**UNSTABLE_INNER)
+    modes = ["steady", "pitch", "flap"]
+    res = fstudy.run_sweep(bad, [0.0], modes, jobs=2, study_dir=st, show_progress=False)
+    assert [o.name for o in res.outcomes] == ["steady_a0", "pitch_a0", "flap_a0"]
+    assert [o.status for o in res.outcomes] == ["done", "failed", "failed"]
+    for o in res.failed:
+        assert o.error is not None and o.error.exit_code == 3 and "diverged at time step" in o.message
+        h = read_history(o.history)  # what the solver wrote before it gave up
+        assert not h.complete and 1 <= len(h.data) < N_STEPS
+    assert read_history(res.done[0].history).complete
+    # one mesh for the whole sweep, looked up once before the jobs start: the seeded cache entry
+    assert len(mesh_calls) == 1
+    assert [p.name for p in (st / "meshes").iterdir()] == [anf_tiny_mesh.directory.name]
+    threads = fstudy.default_threads(2)
+    for name in ("steady_a0", "pitch_a0", "flap_a0"):
+        case_dir = st / "cases" / name
+        info = json.loads((case_dir / "case.json").read_text())
+        assert info["mesh"]["hash"] == anf_tiny_mesh.hash
+        assert info["mesh"]["su2"] == str(st.absolute() / "meshes" / anf_tiny_mesh.directory.name / "mesh.su2")
+        assert info["threads"] == threads
+        assert f"threads = {threads}\n" in (case_dir / "solver.cfg").read_text()
+
+    fixed = load_spec("smoke")
+    again = fstudy.run_sweep(fixed, [0.0], modes, jobs=2, study_dir=st, show_progress=False)
+    assert [o.status for o in again.outcomes] == ["skipped", "done", "done"]
+    for o in again.done:
+        h = read_history(o.history)
+        assert h.complete and len(h.data) == N_STEPS and np.isfinite(h.data["Cm"]).all()
+        assert "restart = 0" in (st / "cases" / o.name / "solver.cfg").read_text()
 
 
-def test_sweep_validates_every_case_first(tmp_path, fake_solver, smoke):
+def test_sweep_validates_every_case_first(tmp_path, smoke):
     with pytest.raises(FoscError, match="alpha_deg"):
         fstudy.run_sweep(smoke, [0.0, 95.0], ["pitch"], study_dir=tmp_path / "st", show_progress=False)
+    with pytest.raises(FoscError, match="roll"):
+        fstudy.run_sweep(smoke, [0.0], ["pitch", "roll"], study_dir=tmp_path / "st", show_progress=False)
     assert not (tmp_path / "st").exists()
 
 
 def test_threads_split_between_jobs():
     cores = os.cpu_count() or 1
     assert fstudy.default_threads(1) == cores
+    assert fstudy.default_threads(2) == max(1, cores // 2)
     assert fstudy.default_threads(cores * 2) == 1
 
 

@@ -104,6 +104,14 @@ Config read_config(const std::string& path) {
       c.flux = val;
     } else if (key == "extrapolate") I(c.extrapolate);
     else if (key == "lusgs_omega") D(c.lusgs_omega);
+    else if (key == "limiter_freeze") D(c.limiter_freeze);
+    else if (key == "entropy_floor") D(c.entropy_floor);
+    else if (key == "cfl_floor") D(c.cfl_floor);
+    else if (key == "first_order_iters") I(c.first_order_iters);
+    else if (key == "first_order_drop") D(c.first_order_drop);
+    else if (key == "cfl_growth") D(c.cfl_growth);
+    else if (key == "limiter_freeze_iter") I(c.limiter_freeze_iter);
+    else if (key == "limiter_freeze_inner") I(c.limiter_freeze_inner);
     else if (key == "gradient") {
       if (val == "least_squares") c.gradient = 0;
       else if (val == "green_gauss") c.gradient = 1;
@@ -139,6 +147,13 @@ Config read_config(const std::string& path) {
   if (c.restart != 0 && c.restart != 1) throw FoscError(2, "config key 'restart' must be 0 or 1");
   if (c.checkpoint_every < 1) throw FoscError(2, "config key 'checkpoint_every' must be >= 1");
   if (!(c.symmetry_factor > 0)) throw FoscError(2, "config key 'symmetry_factor' must be > 0");
+  if (!(c.limiter_freeze >= 0 && c.limiter_freeze < 1)) throw FoscError(2, "config key 'limiter_freeze' must be in [0, 1)");
+  if (!(c.entropy_floor >= 0 && c.entropy_floor < 1)) throw FoscError(2, "config key 'entropy_floor' must be in [0, 1)");
+  if (!(c.cfl_floor > 0)) throw FoscError(2, "config key 'cfl_floor' must be > 0");
+  if (!(c.cfl_growth >= 1)) throw FoscError(2, "config key 'cfl_growth' must be >= 1");
+  if (c.limiter_freeze_iter < 0) throw FoscError(2, "config key 'limiter_freeze_iter' must be >= 0");
+  if (c.limiter_freeze_inner < 0) throw FoscError(2, "config key 'limiter_freeze_inner' must be >= 0");
+  if (!(c.lusgs_omega > 0)) throw FoscError(2, "config key 'lusgs_omega' must be > 0");
   if (c.history_file.empty()) throw FoscError(2, "config key 'history_file' is empty");
   return c;
 }

@@ -44,7 +44,14 @@ struct Config {
   std::string flux = "hllc";
   double lusgs_omega = 1.0;  // LU-SGS diagonal over-relaxation (D = omega/2 sum lambda A + V/dtau)
   int gradient = 0;  // 0 least squares (default), 1 green_gauss
-  int extrapolate = 0;  // initial guess of a physical step: 1 = linear extrapolation
+  int extrapolate = 0;
+  double limiter_freeze = 1e-2;  // steady: freeze the limiter once res <= limiter_freeze * res0 (0 = never)
+  int limiter_freeze_iter = 0;   // steady: freeze the limiter at this iteration (0 = never)
+  int limiter_freeze_inner = 0;
+  double entropy_floor = 0.5;
+  int first_order_iters = 0;       // steady: order 1 for at most this many iterations (0 = off)
+  double first_order_drop = 1e-1;  // ... or until the residual dropped by this factor
+  double cfl_floor = 0.5, cfl_growth = 1.1;  // local CFL: lower bound after damping, regrowth factor    // update: p >= entropy_floor * p_inf (rho / rho_inf)^gamma (0 = off)  // unsteady: freeze after this many inner iterations of a step (0 = never)  // initial guess of a physical step: 1 = linear extrapolation
   std::set<std::string> given;
 };
 Config read_config(const std::string& path);
@@ -57,7 +64,9 @@ struct Mesh {
   std::vector<int> orig;                  // internal cell -> mesh element index
   // cell -> half-face CSR (interior neighbours and boundary faces, in face order)
   std::vector<int> hf_start, hf_nb, hf_face;
-  std::vector<double> hf_w, hf_dx;        // LSQ weight (3), face centroid - cell centroid (3)
+  std::vector<double> hf_w, hf_dx;        // Green-Gauss weight (3), face centroid - cell centroid (3)
+  std::vector<int> st_start, st_nb;       // least-squares stencil: vertex neighbours (CSR, sorted)
+  std::vector<double> ls_inv;             // inverse weighted LS normal matrix (xx xy xz yy yz zz) per cell
   // faces
   std::vector<int> fL, fR;
   std::vector<double> fn, fA, fSg, fdxL, fdxR, fxc;

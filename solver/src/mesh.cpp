@@ -564,7 +564,6 @@ Mesh build_mesh(const std::string& path, const double pivot[3], const double* fl
   int nh = m.hf_start[ne];
   m.hf_nb.resize(nh);
   m.hf_face.resize(nh);
-  m.hf_w.assign(3 * (size_t)nh, 0.0);
   m.hf_dx.resize(3 * (size_t)nh);
   {
     std::vector<int> fill(m.hf_start.begin(), m.hf_start.end() - 1);
@@ -583,6 +582,52 @@ Mesh build_mesh(const std::string& path, const double pivot[3], const double* fl
     }
     // rows are filled in increasing face order because faces are visited in order
   }
+  // ---- vertex-neighbour stencil for the least-squares gradient: all cells sharing a node with
+  // the cell (sorted, without the cell itself). The face-neighbour stencil (4 points on a tet)
+  // makes the unlimited second-order scheme unstable on tetrahedra.
+  {
+    const int np = (int)(raw.xyz.size() / 3);
+    std::vector<int> n2e_start(np + 1, 0), n2e;
+    for (int e = 0; e < ne; ++e)
+      for (int i = raw.eptr[e]; i < raw.eptr[e + 1]; ++i) n2e_start[raw.enodes[i] + 1]++;
+    for (int p = 0; p < np; ++p) n2e_start[p + 1] += n2e_start[p];
+    n2e.resize(n2e_start[np]);
+    {
+      std::vector<int> fill(n2e_start.begin(), n2e_start.end() - 1);
+      for (int e = 0; e < ne; ++e)
+        for (int i = raw.eptr[e]; i < raw.eptr[e + 1]; ++i) n2e[fill[raw.enodes[i]]++] = newid[e];
+    }
+    m.st_start.assign(ne + 1, 0);
+    m.st_nb.clear();
+    m.st_nb.reserve((size_t)ne * 40);
+    std::vector<int> tmp;
+    const int stencil_kind = std::getenv("FOSC_STENCIL") ? std::atoi(std::getenv("FOSC_STENCIL")) : 1;
+    for (int c = 0; c < ne; ++c) {
+      int e = m.orig[c];
+      tmp.clear();
+      if (stencil_kind == 2) {
+        // face neighbours and their face neighbours
+        for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
+          int j = m.hf_nb[h];
+          if (j < 0) continue;
+          tmp.push_back(j);
+          for (int h2 = m.hf_start[j]; h2 < m.hf_start[j + 1]; ++h2)
+            if (m.hf_nb[h2] >= 0 && m.hf_nb[h2] != c) tmp.push_back(m.hf_nb[h2]);
+        }
+      } else {
+        for (int i = raw.eptr[e]; i < raw.eptr[e + 1]; ++i) {
+          int p = raw.enodes[i];
+          for (int k = n2e_start[p]; k < n2e_start[p + 1]; ++k)
+            if (n2e[k] != c) tmp.push_back(n2e[k]);
+        }
+      }
+      std::sort(tmp.begin(), tmp.end());
+      tmp.erase(std::unique(tmp.begin(), tmp.end()), tmp.end());
+      m.st_nb.insert(m.st_nb.end(), tmp.begin(), tmp.end());
+      m.st_start[c + 1] = (int)m.st_nb.size();
+    }
+    m.st_nb.shrink_to_fit();
+  }
   set_gradient_weights(m, 0);
   return m;
 }
@@ -590,8 +635,9 @@ Mesh build_mesh(const std::string& path, const double pivot[3], const double* fl
 
 void set_gradient_weights(Mesh& m, int method) {
   const int ne = m.ncell;
-  m.hf_w.assign(3 * (size_t)m.hf_start[ne], 0.0);
   if (method == 1) {
+    m.hf_w.assign(3 * (size_t)m.hf_start[ne], 0.0);
+    std::vector<double>().swap(m.ls_inv);
     // Green-Gauss with face value = mean of the two cells: grad = 1/V sum 0.5 (phi_j - phi_c) n A
     for (int c = 0; c < ne; ++c)
       for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
@@ -602,26 +648,28 @@ void set_gradient_weights(Mesh& m, int method) {
       }
     return;
   }
-  // Weighted least squares (weights 1/|dx|^2): the points are the face-neighbour centroids and,
-  // for boundary faces, the boundary-face centroid (its value is the first-order boundary state
-  // computed in Solver::residual). With the boundary point the stencil of a boundary cell is not
-  // one-sided, and the inverse-distance weights keep the reconstruction amplification small.
+  // Weighted least squares (weights 1/|dx|^2) over the vertex-neighbour stencil plus, for
+  // boundary cells, the centroids of the cell's boundary faces (their value is the first-order
+  // boundary state computed in Solver::residual). Stored: the inverse of the 3x3 normal matrix
+  // (6 per cell); the weights Minv dx_j / |dx_j|^2 are formed on the fly in the gradient loop.
+  std::vector<double>().swap(m.hf_w);
+  m.ls_inv.assign(6 * (size_t)ne, 0.0);
   for (int c = 0; c < ne; ++c) {
     double M[6] = {0, 0, 0, 0, 0, 0};  // xx xy xz yy yz zz
     const double* xi = &m.xc[3 * c];
-    auto point = [&](int h, double* dx) {
-      int j = m.hf_nb[h];
-      if (j >= 0) for (int d = 0; d < 3; ++d) dx[d] = m.xc[3 * j + d] - xi[d];
-      else for (int d = 0; d < 3; ++d) dx[d] = m.hf_dx[3 * h + d];
+    auto add = [&](const double* dx) {
       double r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-      return r2 > 0 ? 1.0 / r2 : 0.0;
-    };
-    for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
-      double dx[3];
-      double w = point(h, dx);
+      double w = r2 > 0 ? 1.0 / r2 : 0.0;
       M[0] += w * dx[0] * dx[0]; M[1] += w * dx[0] * dx[1]; M[2] += w * dx[0] * dx[2];
       M[3] += w * dx[1] * dx[1]; M[4] += w * dx[1] * dx[2]; M[5] += w * dx[2] * dx[2];
+    };
+    for (int s = m.st_start[c]; s < m.st_start[c + 1]; ++s) {
+      int j = m.st_nb[s];
+      double dx[3] = {m.xc[3 * j] - xi[0], m.xc[3 * j + 1] - xi[1], m.xc[3 * j + 2] - xi[2]};
+      add(dx);
     }
+    for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h)
+      if (m.hf_nb[h] < 0) add(&m.hf_dx[3 * h]);
     double a = M[0], b = M[1], cc = M[2], d = M[3], e = M[4], f = M[5];
     double i00 = d * f - e * e, i01 = cc * e - b * f, i02 = b * e - cc * d;
     double i11 = a * f - cc * cc, i12 = b * cc - a * e, i22 = a * d - b * b;
@@ -629,13 +677,8 @@ void set_gradient_weights(Mesh& m, int method) {
     double tr = (a + d + f) / 3.0;
     if (!(det > 1e-10 * tr * tr * tr)) continue;  // degenerate stencil: first order in this cell
     double inv = 1.0 / det;
-    for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
-      double dx[3];
-      double w = point(h, dx) * inv;
-      m.hf_w[3 * h + 0] = w * (i00 * dx[0] + i01 * dx[1] + i02 * dx[2]);
-      m.hf_w[3 * h + 1] = w * (i01 * dx[0] + i11 * dx[1] + i12 * dx[2]);
-      m.hf_w[3 * h + 2] = w * (i02 * dx[0] + i12 * dx[1] + i22 * dx[2]);
-    }
+    double* o = &m.ls_inv[6 * (size_t)c];
+    o[0] = i00 * inv; o[1] = i01 * inv; o[2] = i02 * inv; o[3] = i11 * inv; o[4] = i12 * inv; o[5] = i22 * inv;
   }
 }
 

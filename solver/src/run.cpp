@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <array>
 
 #include "solver.hpp"
 
@@ -66,6 +67,10 @@ struct Checkpoint {
   int32_t has_prev = 0;
   double res_ref = 0, res0 = 0;
   std::vector<double> Un, Unm1;
+  int32_t frozen = 0;       // steady phase: limiter frozen (then Psi follows)
+  std::vector<double> Psi;  // frozen limiter values (5 per cell)
+  std::vector<double> cflc; // steady phase: local CFL per cell
+  int32_t second = 1;       // steady phase: second order started (first-order start done)
 };
 
 const char MAGIC[8] = {'F', 'O', 'S', 'C', 'C', 'K', 'P', '1'};
@@ -81,6 +86,12 @@ void write_checkpoint(const std::string& path, int64_t ncell, const Checkpoint& 
   ok = ok && std::fwrite(&ck.res_ref, 8, 1, f) == 1 && std::fwrite(&ck.res0, 8, 1, f) == 1;
   ok = ok && std::fwrite(ck.Un.data(), 8, 5 * ncell, f) == (size_t)(5 * ncell);
   if (ck.has_prev) ok = ok && std::fwrite(ck.Unm1.data(), 8, 5 * ncell, f) == (size_t)(5 * ncell);
+  ok = ok && std::fwrite(&ck.frozen, 4, 1, f) == 1;
+  if (ck.frozen) ok = ok && std::fwrite(ck.Psi.data(), 8, 5 * ncell, f) == (size_t)(5 * ncell);
+  int32_t hc = ck.cflc.size() == (size_t)ncell ? 1 : 0;
+  ok = ok && std::fwrite(&hc, 4, 1, f) == 1;
+  if (hc) ok = ok && std::fwrite(ck.cflc.data(), 8, ncell, f) == (size_t)ncell;
+  ok = ok && std::fwrite(&ck.second, 4, 1, f) == 1;
   ok = (std::fclose(f) == 0) && ok;
   if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) throw FoscError(4, "cannot write checkpoint '" + path + "'");
 }
@@ -108,6 +119,19 @@ Checkpoint read_checkpoint(const std::string& path, int64_t ncell) {
       ck.Unm1.resize(5 * ncell);
       ok = std::fread(ck.Unm1.data(), 8, 5 * ncell, f) == (size_t)(5 * ncell);
     }
+    // optional trailer (older checkpoints end here): frozen limiter of the steady phase
+    if (ok && std::fread(&ck.frozen, 4, 1, f) == 1 && ck.frozen) {
+      ck.Psi.resize(5 * ncell);
+      ok = std::fread(ck.Psi.data(), 8, 5 * ncell, f) == (size_t)(5 * ncell);
+    } else {
+      ck.frozen = 0;
+    }
+    int32_t hc = 0;
+    if (ok && std::fread(&hc, 4, 1, f) == 1 && hc) {
+      ck.cflc.resize(ncell);
+      ok = std::fread(ck.cflc.data(), 8, ncell, f) == (size_t)ncell;
+    }
+    if (ok && std::fread(&ck.second, 4, 1, f) != 1) ck.second = 1;
   }
   std::fclose(f);
   if (!ok) throw FoscError(4, "restart: checkpoint '" + path + "' is truncated or not a fosc checkpoint");
@@ -267,6 +291,8 @@ int run_solver(const Config& cfg) {
   std::printf("fosc-solver %s: %d cells, %d interior faces, %d boundary faces, %d blocks, %d threads, mesh %.2f s\n",
               FOSC_VERSION, n, mesh.nface, mesh.nbface, (int)mesh.block_start.size() - 1, omp_get_max_threads(),
               now() - t0);
+  std::printf("gradient %s, %.1f stencil cells per cell\n", cfg.gradient == 0 ? "least_squares" : "green_gauss",
+              (double)mesh.st_nb.size() / n);
   std::fflush(stdout);
   Solver S(mesh, cfg);
 
@@ -328,12 +354,40 @@ int run_solver(const Config& cfg) {
     int it = it0;
     bool converged = false;
     double tstart = now();
+    if (restarted && ck.frozen) {
+      S.Psi = ck.Psi;
+      S.limiter_frozen = true;
+    }
+    // local CFL: follows the ramp, halved in a cell whose update had to be damped (positivity),
+    // then regrows by cfl_growth per iteration
+    std::vector<double> cflc(n, cfg.cfl_min);
+    if (restarted && ck.cflc.size() == (size_t)n) cflc = ck.cflc;
+    bool second_started = cfg.first_order_iters <= 0 || (restarted && ck.second);
+    int switch_it = 0;
     for (it = it0 + 1; it <= cfg.steady_max_iter; ++it) {
       double x = cfg.cfl_ramp_iters > 0 ? std::min(1.0, (it - 1) / (double)cfg.cfl_ramp_iters) : 1.0;
       double cfl = cfg.cfl_min * std::pow(cfg.cfl_max / cfg.cfl_min, x);
-      S.residual(U.data(), fr0, cfg.order);
+      // first-order start: order 1 until the residual dropped by first_order_drop or for
+      // first_order_iters iterations; the reference residual res0 is re-taken at the switch
+      const int ord = (cfg.order == 2 && !second_started) ? 1 : cfg.order;
+      S.residual(U.data(), fr0, ord);
       double res = S.norm_rho(S.Res.data());
       if (it == 1) res0 = res;
+      if (ord == 1 && cfg.order == 2 && (it >= cfg.first_order_iters || res <= cfg.first_order_drop * res0)) {
+        second_started = true;
+        switch_it = it;
+        S.residual(U.data(), fr0, 2);
+        res = S.norm_rho(S.Res.data());
+        std::printf("iteration %d: second order from here\n", it);
+      }
+      // freeze the limiter (values of this evaluation) once the residual has dropped by
+      // limiter_freeze or after limiter_freeze_iter iterations: removes the limiter chatter
+      if (cfg.order == 2 && cfg.limiter && !S.limiter_frozen &&
+          ((cfg.limiter_freeze > 0 && res <= cfg.limiter_freeze * res0) ||
+           (cfg.limiter_freeze_iter > 0 && it >= cfg.limiter_freeze_iter))) {
+        S.limiter_frozen = true;
+        std::printf("iteration %d: limiter frozen (residual %.3e of the first)\n", it, res / res0);
+      }
       co = S.forces();
       hist.row(it, 0.0, 1, res, res, co);
       if (!cfg.unsteady) std::printf("PROGRESS %d %d %.6e\n", it, cfg.steady_max_iter, res);
@@ -341,20 +395,26 @@ int run_solver(const Config& cfg) {
       std::fflush(stdout);
       if (bad(res, res0)) throw FoscError(3, "diverged in the steady phase at iteration " + std::to_string(it));
       if (res <= cfg.steady_tol * res0) { converged = true; break; }
-      const double fac = 0.5 * cfg.lusgs_omega + 1.0 / cfl;
+      const double hom = 0.5 * cfg.lusgs_omega;
 #pragma omp parallel for schedule(static)
       for (int c = 0; c < n; ++c) {
-        D[c] = S.Dsum[c] * fac;
+        cflc[c] = std::min(cfl, cflc[c]);
+        D[c] = hom * S.Dsum[c] + S.Dall[c] / cflc[c];
         for (int k = 0; k < 5; ++k) rhs[5 * c + k] = -S.Res[5 * c + k];
       }
-      S.prepare_wall_diag(D.data(), fac);
-      S.prepare_wall_diag(D.data(), 0.51);
-    S.lusgs(rhs.data(), D.data(), dU.data());
+      S.prepare_wall_diag(D.data(), hom);
+      S.lusgs(rhs.data(), D.data(), dU.data());
       int damped = S.update(U.data(), dU.data());
       if (damped > 0) std::printf("iteration %d: update damped in %d cells\n", it, damped);
+#pragma omp parallel for schedule(static)
+      for (int c = 0; c < n; ++c)
+        cflc[c] = S.damp[c] ? std::max(cfg.cfl_floor, 0.5 * cflc[c]) : cflc[c] * cfg.cfl_growth;
       if (it % cfg.checkpoint_every == 0 || it == cfg.steady_max_iter) {
         Checkpoint c2;
         c2.phase = 0; c2.step = it; c2.res0 = res0; c2.Un = U;
+        if (S.limiter_frozen) { c2.frozen = 1; c2.Psi = S.Psi; }
+        c2.cflc = cflc;
+        c2.second = second_started ? 1 : 0;
         write_checkpoint("checkpoint.bin", n, c2);
       }
     }
@@ -368,6 +428,7 @@ int run_solver(const Config& cfg) {
       S.residual(U.data(), fr0, cfg.order);
       Checkpoint c2;
       c2.phase = 0; c2.step = it; c2.res0 = res0; c2.Un = U;
+      if (S.limiter_frozen) { c2.frozen = 1; c2.Psi = S.Psi; }
       write_checkpoint("checkpoint.bin", n, c2);
       write_solution("solution.bin", mesh, U, cfg.gamma);
       write_surface("surface.csv", S);
@@ -426,8 +487,9 @@ int run_solver(const Config& cfg) {
     }
     double r0 = 0, r = 0;
     int k = 0;
-    const double fac = 0.5 * cfg.lusgs_omega + 1.0 / cfg.cfl_inner;
     for (;; ++k) {
+      // limiter: recomputed in the first limiter_freeze_inner inner iterations of the step, then frozen
+      S.limiter_frozen = cfg.limiter_freeze_inner > 0 && k >= cfg.limiter_freeze_inner;
       S.residual(U.data(), fr, cfg.order);
 #pragma omp parallel for schedule(static)
       for (int c = 0; c < n; ++c) {
@@ -436,7 +498,7 @@ int run_solver(const Config& cfg) {
           int i = 5 * c + q;
           rhs[i] = -(S.Res[i] + v * (a0 * U[i] - a1 * Un[i] + a2 * Unm1[i]));
         }
-        D[c] = S.Dsum[c] * fac + a0 * v;
+        D[c] = 0.5 * cfg.lusgs_omega * S.Dsum[c] + S.Dall[c] / cfg.cfl_inner + a0 * v;
       }
       r = S.norm_rho(rhs.data());
       if (k == 0) {
@@ -449,12 +511,18 @@ int run_solver(const Config& cfg) {
         throw FoscError(3, "diverged at time step " + std::to_string(step) + " (inner iteration " + std::to_string(k) + ")");
       }
       if ((k > 0 && r <= cfg.inner_tol * r0) || k >= cfg.inner_max_iter) break;
-      S.prepare_wall_diag(D.data(), fac);
-      S.prepare_wall_diag(D.data(), 0.51);
-    S.lusgs(rhs.data(), D.data(), dU.data());
+      S.prepare_wall_diag(D.data(), 0.5 * cfg.lusgs_omega);
+      S.lusgs(rhs.data(), D.data(), dU.data());
       S.update(U.data(), dU.data());
     }
     total_inner += k;
+    if (std::getenv("FOSC_DEBUG_MAXRES")) {
+      int cm = 0; double vm = 0;
+      for (int c = 0; c < n; ++c) { double v = std::fabs(rhs[5 * c]) / mesh.vol[c]; if (v > vm) { vm = v; cm = c; } }
+      int nb = 0; for (int h = mesh.hf_start[cm]; h < mesh.hf_start[cm + 1]; ++h) nb += mesh.hf_nb[h] < 0;
+      std::printf("maxres step %d cell %d (elem %d) nbnd %d x %.4f %.4f %.4f val %.3e\n", step, cm, mesh.orig[cm], nb,
+                  mesh.xc[3 * cm], mesh.xc[3 * cm + 1], mesh.xc[3 * cm + 2], vm);
+    }
     co = S.forces();
     hist.row(step, mt.t[step], k, r0, r, co);
     std::printf("PROGRESS %d %d %.6e\n", step, cfg.n_steps, r);
@@ -540,16 +608,33 @@ int run_bench(const std::string& input, int nrep, int threads) {
       for (int k = 0; k < 15; ++k) emax = std::max(emax, std::fabs(S.G[15 * c + k] - ex[k]) / (k == 14 ? 1e4 : 1.0));
     }
     std::printf("gradient check: %d interior cells, max error %.3e\n", nint, emax);
+    // amplification: max over the cell's faces of sum_j |w_j . dx_f| (w_j: weight of point j)
     double amax = 0, asum = 0;
     for (int c = 0; c < n; ++c) {
+      std::vector<std::array<double, 3>> wts;
+      if (cfg.gradient == 0) {
+        const double* o = &mesh.ls_inv[6 * c];
+        auto add = [&](const double* dx) {
+          double iw = 1.0 / (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]);
+          wts.push_back({iw * (o[0] * dx[0] + o[1] * dx[1] + o[2] * dx[2]), iw * (o[1] * dx[0] + o[3] * dx[1] + o[4] * dx[2]),
+                         iw * (o[2] * dx[0] + o[4] * dx[1] + o[5] * dx[2])});
+        };
+        for (int q = mesh.st_start[c]; q < mesh.st_start[c + 1]; ++q) {
+          int j = mesh.st_nb[q];
+          double dx[3] = {mesh.xc[3 * j] - mesh.xc[3 * c], mesh.xc[3 * j + 1] - mesh.xc[3 * c + 1], mesh.xc[3 * j + 2] - mesh.xc[3 * c + 2]};
+          add(dx);
+        }
+        for (int h = mesh.hf_start[c]; h < mesh.hf_start[c + 1]; ++h)
+          if (mesh.hf_nb[h] < 0) add(&mesh.hf_dx[3 * h]);
+      } else {
+        for (int h = mesh.hf_start[c]; h < mesh.hf_start[c + 1]; ++h)
+          wts.push_back({mesh.hf_w[3 * h], mesh.hf_w[3 * h + 1], mesh.hf_w[3 * h + 2]});
+      }
       double worst = 0;
       for (int h2 = mesh.hf_start[c]; h2 < mesh.hf_start[c + 1]; ++h2) {
         const double* dx = &mesh.hf_dx[3 * h2];
         double a = 0;
-        for (int h = mesh.hf_start[c]; h < mesh.hf_start[c + 1]; ++h) {
-          const double* w = &mesh.hf_w[3 * h];
-          a += std::fabs(w[0] * dx[0] + w[1] * dx[1] + w[2] * dx[2]);
-        }
+        for (auto& w : wts) a += std::fabs(w[0] * dx[0] + w[1] * dx[1] + w[2] * dx[2]);
         worst = std::max(worst, a);
       }
       amax = std::max(amax, worst);
@@ -567,7 +652,7 @@ int run_bench(const std::string& input, int nrep, int threads) {
     for (int h = mesh.hf_start[c]; h < mesh.hf_start[c + 1]; ++h) {
       int f = mesh.hf_face[h];
       std::printf("  hf nb %d face %d L %d R %d A %.4e n %.3f %.3f %.3f w %.3f %.3f %.3f dx %.4f %.4f %.4f\n", mesh.hf_nb[h], f,
-        mesh.fL[f], mesh.fR[f], mesh.fA[f], mesh.fn[3*f], mesh.fn[3*f+1], mesh.fn[3*f+2], mesh.hf_w[3*h], mesh.hf_w[3*h+1], mesh.hf_w[3*h+2],
+        mesh.fL[f], mesh.fR[f], mesh.fA[f], mesh.fn[3*f], mesh.fn[3*f+1], mesh.fn[3*f+2], (mesh.hf_w.empty() ? 0.0 : mesh.hf_w[3*h]), (mesh.hf_w.empty() ? 0.0 : mesh.hf_w[3*h+1]), (mesh.hf_w.empty() ? 0.0 : mesh.hf_w[3*h+2]),
         mesh.hf_dx[3*h], mesh.hf_dx[3*h+1], mesh.hf_dx[3*h+2]);
     }
     for (int ord = 1; ord <= 2; ++ord) {
@@ -602,6 +687,7 @@ int run_bench(const std::string& input, int nrep, int threads) {
   double el2 = now() - t1;
   size_t bytes = 0;
   std::printf("cells %d\n", n);
+  std::printf("stencil_cells_per_cell %.2f\n", (double)mesh.st_nb.size() / n);
   std::printf("threads %d\n", omp_get_max_threads());
   std::printf("order %d\n", cfg.order);
   std::printf("evaluations %d\n", nrep);

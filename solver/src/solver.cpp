@@ -39,6 +39,8 @@ Solver::Solver(const Mesh& mesh, const Config& c) : m(mesh), cfg(c), g(c.gamma) 
   G.assign(15 * (size_t)n, 0.0);
   Res.resize(5 * (size_t)n);
   Dsum.resize(n);
+  Dall.resize(n);
+  damp.assign(n, 0);
   flux.resize(5 * (size_t)nf);
   lamA.resize(nf);
   nI.resize(3 * (size_t)nf);
@@ -121,11 +123,17 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
   double* vnp = vnf.data();
   double* Rp = Res.data();
   double* Dp = Dsum.data();
+  double* Dap = Dall.data();
   const char* wallf_ = wallf.data();
   const int* hs = m.hf_start.data();
   const int* hnb = m.hf_nb.data();
   const int* hface = m.hf_face.data();
   const double* hw = m.hf_w.data();
+  const bool use_ls = cfg.gradient == 0;
+  const int* sts = m.st_start.data();
+  const int* stn = m.st_nb.data();
+  const double* lsi = m.ls_inv.data();
+  const double* xcp = m.xc.data();
   const double* hdx = m.hf_dx.data();
   const double* r2 = ref2.data();
 #pragma omp parallel
@@ -173,17 +181,51 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
         double gr[15] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
         double mn[5] = {0, 0, 0, 0, 0}, mx[5] = {0, 0, 0, 0, 0};
         const int h0 = hs[c], h1 = hs[c + 1];
-        for (int h = h0; h < h1; ++h) {
-          int j = hnb[h];
-          const double* wj = j >= 0 ? Wp + 5 * j : Wbp + 5 * (hface[h] - nfi);
-          const double* wt = hw + 3 * h;
+        if (use_ls) {
+          // weighted least squares: g = Minv sum_j (dx_j / |dx_j|^2) (phi_j - phi_c)
+          const double* xi = xcp + 3 * c;
+          double sx[15] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+          auto acc = [&](const double* wj, double dx0, double dx1, double dx2) {
+            double iw = 1.0 / (dx0 * dx0 + dx1 * dx1 + dx2 * dx2);
+            dx0 *= iw; dx1 *= iw; dx2 *= iw;
+            for (int k = 0; k < 5; ++k) {
+              double d = wj[k] - wi[k];
+              sx[3 * k] += dx0 * d;
+              sx[3 * k + 1] += dx1 * d;
+              sx[3 * k + 2] += dx2 * d;
+              mn[k] = std::min(mn[k], d);
+              mx[k] = std::max(mx[k], d);
+            }
+          };
+          for (int q = sts[c]; q < sts[c + 1]; ++q) {
+            int j = stn[q];
+            const double* xj = xcp + 3 * j;
+            acc(Wp + 5 * j, xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]);
+          }
+          for (int h = h0; h < h1; ++h)
+            if (hnb[h] < 0) {
+              const double* dx = hdx + 3 * h;
+              acc(Wbp + 5 * (hface[h] - nfi), dx[0], dx[1], dx[2]);
+            }
+          const double* o = lsi + 6 * c;
           for (int k = 0; k < 5; ++k) {
-            double d = wj[k] - wi[k];
-            gr[3 * k] += wt[0] * d;
-            gr[3 * k + 1] += wt[1] * d;
-            gr[3 * k + 2] += wt[2] * d;
-            mn[k] = std::min(mn[k], d);
-            mx[k] = std::max(mx[k], d);
+            gr[3 * k] = o[0] * sx[3 * k] + o[1] * sx[3 * k + 1] + o[2] * sx[3 * k + 2];
+            gr[3 * k + 1] = o[1] * sx[3 * k] + o[3] * sx[3 * k + 1] + o[4] * sx[3 * k + 2];
+            gr[3 * k + 2] = o[2] * sx[3 * k] + o[4] * sx[3 * k + 1] + o[5] * sx[3 * k + 2];
+          }
+        } else {
+          for (int h = h0; h < h1; ++h) {
+            int j = hnb[h];
+            const double* wj = j >= 0 ? Wp + 5 * j : Wbp + 5 * (hface[h] - nfi);
+            const double* wt = hw + 3 * h;
+            for (int k = 0; k < 5; ++k) {
+              double d = wj[k] - wi[k];
+              gr[3 * k] += wt[0] * d;
+              gr[3 * k + 1] += wt[1] * d;
+              gr[3 * k + 2] += wt[2] * d;
+              mn[k] = std::min(mn[k], d);
+              mx[k] = std::max(mx[k], d);
+            }
           }
         }
         double* go = Gp + 15 * c;
@@ -302,7 +344,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
     // gather
 #pragma omp for schedule(static)
     for (int c = 0; c < n; ++c) {
-      double r0 = 0, r1 = 0, r2_ = 0, r3 = 0, r4 = 0, ds = 0;
+      double r0 = 0, r1 = 0, r2_ = 0, r3 = 0, r4 = 0, ds = 0, dw = 0;
       for (int h = hs[c]; h < hs[c + 1]; ++h) {
         int f = hface[h], j = hnb[h];
         const double* fo = Fp + 5 * f;
@@ -312,10 +354,12 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
           r0 += fo[0]; r1 += fo[1]; r2_ += fo[2]; r3 += fo[3]; r4 += fo[4];
         }
         if (f < nfi || !wallf_[f - nfi]) ds += Lp[f];
+        else dw += Lp[f];
       }
       double* r = Rp + 5 * c;
       r[0] = r0; r[1] = r1; r[2] = r2_; r[3] = r3; r[4] = r4;
       Dp[c] = ds;
+      Dap[c] = ds + dw;
     }
     // wall / symmetry faces: their flux depends on U_c through the pressure only; their
     // implicit contribution is the normal-momentum block 2 lambda A n n^T (not a scalar).
@@ -432,9 +476,18 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
 }
 
 int Solver::update(double* U, const double* dU) {
+  // U += a dU per cell: a halved (down to 1/256) until the density stays above 2 % of its old
+  // value and the pressure positive; then the entropy floor p >= smin rho^gamma (smin =
+  // entropy_floor * p_inf / rho_inf^gamma) is imposed by raising the energy. The minimum entropy
+  // principle of the Euler equations (entropy never drops below the free-stream value) makes this
+  // inactive in a physical solution; it stops the implicit update from producing "cold" near-vacuum
+  // cells (p -> 0 at finite density, Mach 1e5) behind blunt bases, which otherwise never recover.
   const int n = m.ncell;
   const double gm1 = g - 1.0;
+  const bool debug_damp = std::getenv("FOSC_DEBUG_DAMP") != nullptr;
+  const double smin = cfg.entropy_floor * cfg.p_inf / std::pow(cfg.rho_inf, g);
   int damped = 0;
+  char* dampf = damp.data();
 #pragma omp parallel for schedule(static) reduction(+ : damped)
   for (int c = 0; c < n; ++c) {
     double* u = U + 5 * c;
@@ -446,10 +499,27 @@ int Solver::update(double* U, const double* dU) {
       double p = gm1 * (e - 0.5 * (mx * mx + my * my + mz * mz) / r);
       if (r > 0.02 * u[0] && p > 0 && std::isfinite(p)) break;
       a *= 0.5;
-      if (t == 7) a = 0.0;
+    }
+    if (a < 1.0 / 128) {
+      // no acceptable fraction: with the entropy floor keep the (density-safe) smallest step
+      double r = u[0] + a * du[0];
+      if (smin <= 0 || !(r > 0.02 * u[0]) || !std::isfinite(r)) a = 0.0;
     }
     if (a < 1.0) ++damped;
+    dampf[c] = a < 1.0 ? 1 : 0;
+    if (a < 1.0 && debug_damp && c % 7 == 0) {
+#pragma omp critical
+      std::printf("damp c %d a %.4g x %.4f %.4f %.4f rho %.4g p %.4g drho %.4g dE %.4g h %.3g\n", c, a, m.xc[3 * c],
+                  m.xc[3 * c + 1], m.xc[3 * c + 2], u[0], gm1 * (u[4] - 0.5 * (u[1] * u[1] + u[2] * u[2] + u[3] * u[3]) / u[0]),
+                  du[0], du[4], m.hcell[c]);
+    }
     for (int k = 0; k < 5; ++k) u[k] += a * du[k];
+    if (smin > 0) {
+      double k2 = 0.5 * (u[1] * u[1] + u[2] * u[2] + u[3] * u[3]) / u[0];
+      double p = gm1 * (u[4] - k2);
+      double pf = smin * std::pow(u[0], g);
+      if (!(p >= pf)) u[4] = pf / gm1 + k2;
+    }
   }
   return damped;
 }

@@ -33,6 +33,8 @@ class Solver {
   // limiter: Psi (5 per cell) is recomputed by every residual unless limiter_frozen
   bool limiter_frozen = false;
   std::vector<double> Psi, Wb;  // limiter values; first-order boundary states (5 per boundary face)
+  std::vector<char> damp;    // per cell: last update was damped
+  std::vector<double> Dall;  // sum lambda A over all faces incl. walls: the pseudo-time step V/dtau = Dall/CFL
   std::vector<double> W, G, Res, Dsum, flux, lamA, nI, vnf, bp;
   std::vector<double> ref2;  // limiter reference scales^2 per variable
   std::vector<double> blocksum;
