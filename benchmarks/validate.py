@@ -95,49 +95,15 @@ def plate(store: Store, level: str, solver: str = "bundled") -> None:
 
 
 def galilean(store: Store, level: str, w_over_v: float = 0.05) -> None:
-    """verification.md 4: constant plunge velocity w gives the steady moment at alpha0 + atan(w/V)."""
+    """verification.md 4: constant plunge velocity w vs the steady body at alpha0 + atan(w/V)."""
     key = f"galilean/{level}"
     if store.has(key):
         return
-    from fosc.motion import Kinematics
-    from fosc.spec import apply_overrides, load_spec
-    from fosc.study import Study, build_case_mesh, make_job
-    from fosc.solver_adapters import get_adapter
-    from fosc.solver_adapters.base import FlowState
+    from fosc.verification import galilean_check
 
     say(f"galilean check, plate {level}, w/V = {w_over_v}")
-    study = Study(RUNS / f"galilean-{level}")
-    spec = apply_overrides(load_spec(CASES / "plate.toml"), mode="plunge", alpha=0.0, level=level)
-    mesh = build_case_mesh(spec, study)
-    adapter = get_adapter("bundled")
-    # moving body: plunge down at constant w (alpha rises by atan(w/V)), many flow-through times
-    job = make_job(spec, study, mesh)
-    V = job.flow.velocity
-    w = w_over_v * V
-    job.kinematics = Kinematics(alpha0=0.0, velocity=V, h_dot=lambda t: -w * np.ones_like(np.asarray(t, float)),
-                                h_ddot=lambda t: np.zeros_like(np.asarray(t, float)), mode="custom")
-    chord_time = spec.reference.length / V
-    job.times = np.arange(121) * (0.25 * chord_time)  # 30 chord-flow times
-    job.name, job.case_dir = "plunge_constant", study.case_dir("plunge_constant")
-    job.solver_settings = {**job.solver_settings, "inner_max_iter": 40, "inner_tol": 1e-4}
-    moving = adapter.run(job).data.iloc[-1]
-    # steady body at the equivalent incidence and speed, same static state
-    spec2 = apply_overrides(load_spec(CASES / "plate.toml"), mode="steady", alpha=math.degrees(math.atan(w_over_v)),
-                            level=level)
-    job2 = make_job(spec2, study, mesh)
-    f = job.flow
-    W = math.hypot(V, w)
-    job2.flow = FlowState(mach=W / math.sqrt(f.gamma * f.gas_constant * f.T), velocity=W, p=f.p, T=f.T, rho=f.rho,
-                          gamma=f.gamma, gas_constant=f.gas_constant)
-    job2.solver_settings = {**job2.solver_settings, "steady_tol": 1e-9, "steady_max_iter": 3000}
-    steady = adapter.run(job2).data.iloc[-1]
-    # dimensional pitching moment (each run normalises with its own free-stream speed)
-    m_moving = moving["Cm"] * V**2
-    m_steady = steady["Cm"] * W**2
-    # the moving body's coefficients are in body axes, which here equal the steady body's axes
-    rec = {"level": level, "w_over_V": w_over_v, "M_moving": m_moving, "M_steady": m_steady,
-           "relative_difference": m_moving / m_steady - 1,
-           "N_moving": moving["CN"] * V**2, "N_steady": steady["CN"] * W**2}
+    rec = galilean_check(CASES / "plate.toml", level, RUNS / f"galilean-{level}", w_over_v,
+                         settings={"inner_max_iter": 60, "inner_tol": 1e-5})
     store.put(key, rec)
     say(f"  moment ratio - 1 = {rec['relative_difference']:+.2e}")
 

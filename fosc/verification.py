@@ -107,3 +107,50 @@ def cone_shock_angle(case_dir: Path, mesh_path: Path, p_inf: float, mach: float,
     if not angles:
         raise RuntimeError("no shock found in the cone solution")
     return float(np.median(angles))
+
+
+def galilean_check(case: str | Path, level: str, study_dir: Path, w_over_v: float = 0.05,
+                   flow_times: float = 30.0, steps: int = 120, mesh_root: Path | None = None,
+                   settings: dict | None = None) -> dict:
+    """verification.md 4: plunging at constant normal velocity w gives, once steady, the moment
+    of the steady body at alpha0 + atan(w/V) in a free stream of speed sqrt(V^2 + w^2).
+
+    Runs the same mesh twice with the bundled solver: a time-accurate run whose pivot moves
+    down at w for `flow_times` reference-length flow times, and a steady run at the
+    equivalent incidence and speed (same static state). Returns both dimensional moments
+    (each run normalises with its own speed, so the coefficients are rescaled by V^2).
+    """
+    import math
+
+    from fosc.motion import Kinematics
+    from fosc.solver_adapters import get_adapter
+    from fosc.solver_adapters.base import FlowState
+    from fosc.spec import apply_overrides, load_spec
+    from fosc.study import Study, build_case_mesh, make_job
+
+    study = Study(Path(study_dir))
+    spec = apply_overrides(load_spec(case), mode="plunge", alpha=0.0, level=level)
+    mesh = build_case_mesh(spec, Study(Path(mesh_root)) if mesh_root else study)
+    adapter = get_adapter("bundled")
+    job = make_job(spec, study, mesh)
+    V = job.flow.velocity
+    w = w_over_v * V
+    job.kinematics = Kinematics(alpha0=0.0, velocity=V, h_dot=lambda t: -w * np.ones_like(np.asarray(t, float)),
+                                h_ddot=lambda t: np.zeros_like(np.asarray(t, float)), mode="custom")
+    job.times = np.linspace(0.0, flow_times * spec.reference.length / V, steps + 1)
+    job.name, job.case_dir = "plunge_constant", study.case_dir("plunge_constant")
+    job.solver_settings = {**job.solver_settings, **(settings or {})}
+    moving = adapter.run(job).data.iloc[-1]
+
+    spec2 = apply_overrides(load_spec(case), mode="steady", alpha=math.degrees(math.atan(w_over_v)), level=level)
+    job2 = make_job(spec2, study, mesh)
+    f = job.flow
+    W = math.hypot(V, w)
+    job2.flow = FlowState(mach=W / math.sqrt(f.gamma * f.gas_constant * f.T), velocity=W, p=f.p, T=f.T,
+                          rho=f.rho, gamma=f.gamma, gas_constant=f.gas_constant)
+    job2.solver_settings = {**job2.solver_settings, **(settings or {}), "steady_tol": 1e-8, "steady_max_iter": 4000}
+    steady = adapter.run(job2).data.iloc[-1]
+    m_moving, m_steady = moving["Cm"] * V**2, steady["Cm"] * W**2
+    return {"level": level, "w_over_V": w_over_v, "M_moving": float(m_moving), "M_steady": float(m_steady),
+            "relative_difference": float(m_moving / m_steady - 1),
+            "N_moving": float(moving["CN"] * V**2), "N_steady": float(steady["CN"] * W**2)}

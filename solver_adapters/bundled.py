@@ -41,6 +41,12 @@ class BundledSettings(BaseModel):
     inner_max_iter: int = Field(20, ge=1)
     inner_tol: float = Field(1e-3, gt=0, lt=1)
     cfl_inner: float = Field(100.0, gt=0)
+    #: inner/steady iterations: LU-SGS iterations (default) or Newton-GMRES preconditioned by
+    #: LU-SGS sweeps (docs/solver.md "Krylov inner solver")
+    linear_solver: Literal["lusgs", "gmres"] = "lusgs"
+    gmres_restart: int = Field(20, ge=1, le=200)
+    #: relative tolerance of each linear (Newton) solve
+    gmres_tol: float = Field(0.05, gt=0, lt=1)
     checkpoint_every: int = Field(50, ge=1)
 
 

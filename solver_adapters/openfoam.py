@@ -55,6 +55,11 @@ class OpenFOAMSettings(BaseModel):
     init_iterations: int = Field(400, ge=1, description="rhoPimpleFoam: local-time-stepping iterations")
     init_max_co: float = Field(2.0, gt=0, description="rhoPimpleFoam: Courant number of the local time step")
     init_chord_transits: float = Field(8.0, gt=0, description="rhoCentral: physical time of the start, in L/V")
+    #: the impulsive start of a uniform supersonic flow expands to near vacuum behind a blunt base
+    #: (the ANF: negative T after ~40 explicit steps with vanLeer); upwind reconstruction survives it
+    init_first_order_transits: float = Field(
+        2.0, ge=0, description="rhoCentral: first part of the steady start with first-order (upwind) "
+        "reconstruction, in L/V; the rest of init_chord_transits is second order (0 = off)")
     # rhoPimpleFoam time steps
     ddt_scheme: Literal["backward", "Euler", "CrankNicolson 0.9"] = "backward"
     n_outer_correctors: int = Field(8, ge=1, description="PIMPLE outer iterations per time step (maximum)")
@@ -360,7 +365,22 @@ class OpenFOAMAdapter(SolverAdapter):
             kinds[name] = kind
         return kinds
 
-    def context(self, job: CaseJob, stage: str, patches: dict[str, str]) -> dict[str, Any]:
+    def init_phases(self, job: CaseJob) -> list[tuple[float, bool]]:
+        """rhoCentral steady start: (end time, first order) of each run; rhoPimpleFoam: one run."""
+        s = self.settings(job)
+        L, V = job.reference_length, job.flow.velocity
+        end = s.init_chord_transits * L / V
+        t1 = min(s.init_first_order_transits, s.init_chord_transits) * L / V
+        if s.solver == "rhoPimpleFoam" or t1 <= 0:
+            return [(end, False)]
+        if t1 >= end * (1 - 1e-9):
+            return [(end, True)]
+        return [(t1, True), (end, False)]
+
+    def context(self, job: CaseJob, stage: str, patches: dict[str, str],
+                phase: int | None = None) -> dict[str, Any]:
+        """Template variables; `phase` = index into init_phases() for a rhoCentral steady start
+        (None: the last phase, which prepare() renders)."""
         s = self.settings(job)
         fl = job.flow
         central = s.solver == "rhoCentralDyMFoam"
@@ -374,14 +394,18 @@ class OpenFOAMAdapter(SolverAdapter):
             farfield_fixed=(s.farfield == "fixed" or (s.farfield == "auto" and fl.mach > 1.0)),
             np=np_, split=_split(np_, self.is_two_d(job)), moving=False, lts=False,
             n_outer=1, ddt_scheme=s.ddt_scheme, adjust_time_step=False, max_co=s.max_co, purge_write=0,
-            write_control="timeStep",
+            write_control="timeStep", start_from="startTime", first_order=False,
         )
         if stage == "init":
             if central:
-                end = s.init_chord_transits * L / V
+                phases = self.init_phases(job)
+                i = len(phases) - 1 if phase is None else phase
+                end, first_order = phases[i]
+                start = phases[i - 1][0] if i > 0 else 0.0
                 ctx.update(application="rhoCentralFoam", end_time=end, delta_t=1e-4 * L / V,
-                           adjust_time_step=True, max_delta_t=end, write_control="adjustableRunTime",
-                           write_interval=end)
+                           adjust_time_step=True, max_delta_t=end - start, write_control="adjustableRunTime",
+                           write_interval=end - start, first_order=first_order,
+                           start_from="latestTime" if i > 0 else "startTime")
             else:
                 ctx.update(application="rhoPimpleFoam", end_time=float(s.init_iterations), delta_t=1.0,
                            max_delta_t=1.0, write_interval=s.init_iterations, lts=True, ddt_scheme="localEuler",
@@ -448,6 +472,13 @@ class OpenFOAMAdapter(SolverAdapter):
         return root
 
     # ---- run ----------------------------------------------------------------------------------
+    def _patches(self, job: CaseJob) -> dict[str, str]:
+        """Patch kinds written by prepare() (patches.txt)."""
+        f = job.case_dir / "patches.txt"
+        if not f.exists():
+            raise FoscError(f"case {job.name}: {f} is missing", "run prepare() before launch()")
+        return dict(line.split() for line in f.read_text().splitlines() if line.strip())
+
     def _clean(self, case: Path) -> None:
         for t, d in _time_dirs(case):
             if t > 0:
@@ -488,8 +519,19 @@ class OpenFOAMAdapter(SolverAdapter):
             return counter["i"]
 
         p_init = _LogParser(total_init, init_step, progress if not job.unsteady else None)
+        central = s.solver == "rhoCentralDyMFoam"
+        phases = self.init_phases(job) if central else [None]
+        patches = self._patches(job)
         try:
-            self._solve(job, init, init_ctx["application"], p_init)
+            for i, _ in enumerate(phases):
+                if central:  # re-render the run controls of this phase (prepare() rendered the last)
+                    ctx = self.context(job, "init", patches, phase=i)
+                    for name in ("system/controlDict", "system/fvSchemes"):
+                        render_template(self.template_dir, name + ".j2", init / name, ctx)
+                    if i > 0 and n > 1:
+                        _run(["reconstructPar", "-latestTime", "-fields", "(" + " ".join(FIELDS) + ")"], init,
+                             root / "init.log")
+                self._solve(job, init, init_ctx["application"], p_init)
         except _Failed as exc:
             raw = self._history(job, init, p_init.finish(), version, False, steady=True, message=exc.message)
             raise SolverError(f"case {job.name}: steady start of OpenFOAM failed: {exc.message}",

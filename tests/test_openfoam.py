@@ -140,6 +140,36 @@ def test_central_control_dict(tmp_path):
     assert init["application"] == ["rhoCentralFoam"]
     fvs = parse_foam((tmp_path / "motion/system/fvSchemes").read_text())
     assert fvs["fluxScheme"] == ["Kurganov"]
+    assert re.search(r"reconstruct\(U\)\s+vanLeerV;", (tmp_path / "motion/system/fvSchemes").read_text())
+
+
+def test_central_steady_start_phases(tmp_path):
+    """rhoCentral steady start: first order for init_first_order_transits L/V, then second order."""
+    from solver_adapters.base import render_template
+
+    ad = OpenFOAMAdapter()
+    job = make_job(tmp_path, fake_mesh(), settings={"init_chord_transits": 6.0, "init_first_order_transits": 1.5})
+    LV = job.reference_length / job.flow.velocity
+    phases = ad.init_phases(job)
+    assert [fo for _, fo in phases] == [True, False]
+    assert np.allclose([t for t, _ in phases], [1.5 * LV, 6.0 * LV], rtol=1e-14)
+    for i, (end, first) in enumerate(phases):
+        ctx = ad.context(job, "init", PATCHES, phase=i)
+        for name in ("system/controlDict", "system/fvSchemes"):
+            render_template(ad.template_dir, name + ".j2", tmp_path / f"p{i}" / name, ctx)
+        cd = parse_foam((tmp_path / f"p{i}/system/controlDict").read_text())
+        fvs = (tmp_path / f"p{i}/system/fvSchemes").read_text()
+        assert num(cd["endTime"]) == pytest.approx(end, rel=1e-14)
+        assert cd["startFrom"] == (["startTime"] if i == 0 else ["latestTime"])
+        # written once, at the end of the phase
+        assert num(cd["writeInterval"]) == pytest.approx(end - (phases[0][0] if i else 0.0), rel=1e-12)
+        assert re.search(r"reconstruct\(rho\)\s+(\w+);", fvs).group(1) == ("upwind" if first else "vanLeer")
+    # prepare() renders the last phase; 0 switches the first-order part off; rhoPimpleFoam: one run
+    assert ad.context(job, "init", PATCHES)["first_order"] is False
+    job.solver_settings = {"init_first_order_transits": 0}
+    assert ad.init_phases(job) == [(pytest.approx(8.0 * LV), False)]
+    job.solver_settings = {"solver": "rhoPimpleFoam"}
+    assert len(ad.init_phases(job)) == 1
 
 
 def test_thermo_round_trip(tmp_path):

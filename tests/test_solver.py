@@ -92,3 +92,12 @@ def test_issue3_cone_surface_pressure_and_shock(tmp_path, mesh_cache):
     shock = cone_shock_angle(job.case_dir, Path(job.mesh.su2), job.flow.p, job.flow.mach, length)
     assert abs(cp / CONE_M196["surface_cp"] - 1) < 0.02, f"cone Cp {cp:.4f}"
     assert abs(shock - CONE_M196["shock_angle_deg"]) < 0.5, f"shock angle {shock:.2f} deg"
+
+
+def test_issue3_galilean_constant_plunge(tmp_path, mesh_cache):
+    """verification.md 4 at small size (plate tiny): within 0.5 % (coarse in `make validate`)."""
+    from fosc.verification import galilean_check
+
+    rec = galilean_check("plate", "tiny", tmp_path, 0.05, mesh_root=mesh_cache,
+                         settings={"inner_max_iter": 60, "inner_tol": 1e-5})
+    assert abs(rec["relative_difference"]) < 0.005, rec

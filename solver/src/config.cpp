@@ -107,11 +107,27 @@ Config read_config(const std::string& path) {
     else if (key == "limiter_freeze") D(c.limiter_freeze);
     else if (key == "entropy_floor") D(c.entropy_floor);
     else if (key == "cfl_floor") D(c.cfl_floor);
+    else if (key == "lusgs_sweeps") I(c.lusgs_sweeps);
+    else if (key == "ls_stencil") {
+      if (val == "vertex") c.ls_stencil = 1;
+      else if (val == "face2") c.ls_stencil = 2;
+      else throw FoscError(2, "config key 'ls_stencil': '" + val + "' (vertex or face2)");
+    }
     else if (key == "first_order_iters") I(c.first_order_iters);
     else if (key == "first_order_drop") D(c.first_order_drop);
     else if (key == "cfl_growth") D(c.cfl_growth);
     else if (key == "limiter_freeze_iter") I(c.limiter_freeze_iter);
     else if (key == "limiter_freeze_inner") I(c.limiter_freeze_inner);
+    else if (key == "linear_solver") {
+      if (val == "lusgs") c.linear_solver = 0;
+      else if (val == "gmres") c.linear_solver = 1;
+      else throw FoscError(2, "config key 'linear_solver': '" + val + "' (lusgs or gmres)");
+    } else if (key == "gmres_restart") I(c.gmres_restart);
+    else if (key == "gmres_max_iter") I(c.gmres_max_iter);
+    else if (key == "gmres_tol") D(c.gmres_tol);
+    else if (key == "gmres_cfl_max") D(c.gmres_cfl_max);
+    else if (key == "gmres_jv_order") I(c.gmres_jv_order);
+    else if (key == "gmres_precond_sweeps") I(c.gmres_precond_sweeps);
     else if (key == "gradient") {
       if (val == "least_squares") c.gradient = 0;
       else if (val == "green_gauss") c.gradient = 1;
@@ -149,11 +165,18 @@ Config read_config(const std::string& path) {
   if (!(c.symmetry_factor > 0)) throw FoscError(2, "config key 'symmetry_factor' must be > 0");
   if (!(c.limiter_freeze >= 0 && c.limiter_freeze < 1)) throw FoscError(2, "config key 'limiter_freeze' must be in [0, 1)");
   if (!(c.entropy_floor >= 0 && c.entropy_floor < 1)) throw FoscError(2, "config key 'entropy_floor' must be in [0, 1)");
+  if (c.lusgs_sweeps < 1) throw FoscError(2, "config key 'lusgs_sweeps' must be >= 1");
   if (!(c.cfl_floor > 0)) throw FoscError(2, "config key 'cfl_floor' must be > 0");
   if (!(c.cfl_growth >= 1)) throw FoscError(2, "config key 'cfl_growth' must be >= 1");
   if (c.limiter_freeze_iter < 0) throw FoscError(2, "config key 'limiter_freeze_iter' must be >= 0");
   if (c.limiter_freeze_inner < 0) throw FoscError(2, "config key 'limiter_freeze_inner' must be >= 0");
   if (!(c.lusgs_omega > 0)) throw FoscError(2, "config key 'lusgs_omega' must be > 0");
+  if (c.gmres_restart < 1 || c.gmres_restart > 200) throw FoscError(2, "config key 'gmres_restart' must be in [1, 200]");
+  if (c.gmres_max_iter < 0) throw FoscError(2, "config key 'gmres_max_iter' must be >= 0");
+  if (!(c.gmres_tol > 0 && c.gmres_tol < 1)) throw FoscError(2, "config key 'gmres_tol' must be in (0, 1)");
+  if (!(c.gmres_cfl_max > 0)) throw FoscError(2, "config key 'gmres_cfl_max' must be > 0");
+  if (c.gmres_precond_sweeps < 1) throw FoscError(2, "config key 'gmres_precond_sweeps' must be >= 1");
+  if (c.gmres_jv_order != 1 && c.gmres_jv_order != 2) throw FoscError(2, "config key 'gmres_jv_order' must be 1 or 2");
   if (c.history_file.empty()) throw FoscError(2, "config key 'history_file' is empty");
   return c;
 }

@@ -47,11 +47,19 @@ struct Config {
   int extrapolate = 0;
   double limiter_freeze = 1e-2;  // steady: freeze the limiter once res <= limiter_freeze * res0 (0 = never)
   int limiter_freeze_iter = 0;   // steady: freeze the limiter at this iteration (0 = never)
-  int limiter_freeze_inner = 0;
+  int limiter_freeze_inner = 5;
   double entropy_floor = 0.5;
-  int first_order_iters = 0;       // steady: order 1 for at most this many iterations (0 = off)
-  double first_order_drop = 1e-1;  // ... or until the residual dropped by this factor
+  int ls_stencil = 1;               // least-squares stencil: 1 vertex neighbours, 2 face neighbours + theirs
+  int lusgs_sweeps = 4;             // symmetric Gauss-Seidel sweeps per pseudo-time iteration
+  int first_order_iters = 150;      // steady: order 1 for at most this many iterations (0 = off)
+  double first_order_drop = 1e-2;  // ... or until the residual dropped by this factor
   double cfl_floor = 0.5, cfl_growth = 1.1;  // local CFL: lower bound after damping, regrowth factor    // update: p >= entropy_floor * p_inf (rho / rho_inf)^gamma (0 = off)  // unsteady: freeze after this many inner iterations of a step (0 = never)  // initial guess of a physical step: 1 = linear extrapolation
+  // Krylov solver (krylov.cpp): 0 = LU-SGS iterations, 1 = Newton-GMRES preconditioned by LU-SGS
+  int linear_solver = 0;  // default LU-SGS: with lusgs_sweeps = 4 it was as fast (docs/solver.md)
+  int gmres_restart = 20, gmres_max_iter = 0;  // max_iter 0 = gmres_restart (one cycle)
+  double gmres_tol = 0.05, gmres_cfl_max = 1e4;
+  int gmres_jv_order = 2;  // residual used for the finite-difference J v (1 or 2)
+  int gmres_precond_sweeps = 4;  // symmetric Gauss-Seidel sweeps of the LU-SGS preconditioner
   std::set<std::string> given;
 };
 Config read_config(const std::string& path);
@@ -80,7 +88,7 @@ struct Mesh {
 };
 
 // Reads the SU2 mesh and builds everything geometric. pivot: for the rigid-rotation grid flux.
-Mesh build_mesh(const std::string& path, const double pivot[3], const double* flow_dir = nullptr);
+Mesh build_mesh(const std::string& path, const double pivot[3], const double* flow_dir = nullptr, int stencil_kind = 1);
 void set_marker_bcs(Mesh& m, const Config& cfg);
 void set_gradient_weights(Mesh& m, int method);  // 0 least squares, 1 Green-Gauss
 

@@ -266,7 +266,7 @@ void face_geom(const double* xyz, const int* nd, int nn, const double* pivot, do
 
 }  // namespace
 
-Mesh build_mesh(const std::string& path, const double pivot[3], const double* flow_dir) {
+Mesh build_mesh(const std::string& path, const double pivot[3], const double* flow_dir, int stencil_kind) {
   Raw raw = read_su2(path);
   const int ne = (int)raw.etype.size();
   const double* xyz = raw.xyz.data();
@@ -601,7 +601,6 @@ Mesh build_mesh(const std::string& path, const double pivot[3], const double* fl
     m.st_nb.clear();
     m.st_nb.reserve((size_t)ne * 40);
     std::vector<int> tmp;
-    const int stencil_kind = std::getenv("FOSC_STENCIL") ? std::atoi(std::getenv("FOSC_STENCIL")) : 1;
     for (int c = 0; c < ne; ++c) {
       int e = m.orig[c];
       tmp.clear();

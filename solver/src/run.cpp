@@ -9,7 +9,9 @@
 #include <fstream>
 #include <sstream>
 #include <array>
+#include <memory>
 
+#include "krylov.hpp"
 #include "solver.hpp"
 
 namespace {
@@ -284,7 +286,7 @@ int run_solver(const Config& cfg) {
   if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
   double t0 = now();
   const double fdir[3] = {cfg.u_inf, cfg.v_inf, cfg.w_inf};
-  Mesh mesh = build_mesh(cfg.mesh, cfg.moment, fdir);
+  Mesh mesh = build_mesh(cfg.mesh, cfg.moment, fdir, cfg.ls_stencil);
   set_marker_bcs(mesh, cfg);
   set_gradient_weights(mesh, cfg.gradient);
   const int n = mesh.ncell;
@@ -295,6 +297,8 @@ int run_solver(const Config& cfg) {
               (double)mesh.st_nb.size() / n);
   std::fflush(stdout);
   Solver S(mesh, cfg);
+  std::unique_ptr<Krylov> K;  // Newton-GMRES (linear_solver = gmres), else LU-SGS iterations
+  if (cfg.linear_solver == 1) K.reset(new Krylov(S));
 
   MotionTable mt;
   double dt = cfg.dt;
@@ -363,7 +367,6 @@ int run_solver(const Config& cfg) {
     std::vector<double> cflc(n, cfg.cfl_min);
     if (restarted && ck.cflc.size() == (size_t)n) cflc = ck.cflc;
     bool second_started = cfg.first_order_iters <= 0 || (restarted && ck.second);
-    int switch_it = 0;
     for (it = it0 + 1; it <= cfg.steady_max_iter; ++it) {
       double x = cfg.cfl_ramp_iters > 0 ? std::min(1.0, (it - 1) / (double)cfg.cfl_ramp_iters) : 1.0;
       double cfl = cfg.cfl_min * std::pow(cfg.cfl_max / cfg.cfl_min, x);
@@ -375,7 +378,6 @@ int run_solver(const Config& cfg) {
       if (it == 1) res0 = res;
       if (ord == 1 && cfg.order == 2 && (it >= cfg.first_order_iters || res <= cfg.first_order_drop * res0)) {
         second_started = true;
-        switch_it = it;
         S.residual(U.data(), fr0, 2);
         res = S.norm_rho(S.Res.data());
         std::printf("iteration %d: second order from here\n", it);
@@ -402,8 +404,20 @@ int run_solver(const Config& cfg) {
         D[c] = hom * S.Dsum[c] + S.Dall[c] / cflc[c];
         for (int k = 0; k < 5; ++k) rhs[5 * c + k] = -S.Res[5 * c + k];
       }
-      S.prepare_wall_diag(D.data(), hom);
-      S.lusgs(rhs.data(), D.data(), dU.data());
+      if (K) {
+        // Newton-GMRES: pseudo-time CFL = local CFL x res0/res (SER), at most gmres_cfl_max
+#pragma omp parallel for schedule(static)
+        for (int c = 0; c < n; ++c) {
+          K->pt[c] = S.Dall[c] / K->ser_cfl(cflc[c], res0, res);
+          D[c] = hom * S.Dsum[c] + K->pt[c];
+        }
+        S.prepare_wall_diag(D.data(), hom);
+        K->solve(U.data(), fr0, second_started ? cfg.order : 1, rhs.data(), D.data(), dU.data());
+      } else {
+        S.prepare_wall_diag(D.data(), hom);
+        S.lusgs(rhs.data(), D.data(), dU.data());
+        if (cfg.lusgs_sweeps > 1) S.sgs_sweeps(rhs.data(), D.data(), dU.data(), cfg.lusgs_sweeps - 1);
+      }
       int damped = S.update(U.data(), dU.data());
       if (damped > 0) std::printf("iteration %d: update damped in %d cells\n", it, damped);
 #pragma omp parallel for schedule(static)
@@ -422,6 +436,11 @@ int run_solver(const Config& cfg) {
     double el = now() - tstart;
     std::printf("steady phase: %d iterations, %s, %.2f s (%.3g cell-iterations/s)\n", it, converged ? "converged" : "not converged",
                 el, el > 0 ? (double)(it - it0) * n / el : 0.0);
+    if (K) {
+      std::printf("krylov (steady): %ld GMRES iterations in %ld solves, %ld residual evaluations in total\n", K->n_iter,
+                  K->n_solves, K->n_res + (it - it0));
+      K->n_iter = K->n_res = K->n_solves = 0;
+    }
     hist.close();
     if (!cfg.unsteady) {
       // final state: forces and surface pressure at the converged solution
@@ -511,8 +530,21 @@ int run_solver(const Config& cfg) {
         throw FoscError(3, "diverged at time step " + std::to_string(step) + " (inner iteration " + std::to_string(k) + ")");
       }
       if ((k > 0 && r <= cfg.inner_tol * r0) || k >= cfg.inner_max_iter) break;
-      S.prepare_wall_diag(D.data(), 0.5 * cfg.lusgs_omega);
-      S.lusgs(rhs.data(), D.data(), dU.data());
+      if (K) {
+        // Newton-GMRES: pseudo-time CFL = cfl_inner x r0/r (SER), at most gmres_cfl_max
+        const double cf = K->ser_cfl(cfg.cfl_inner, r0, r);
+#pragma omp parallel for schedule(static)
+        for (int c = 0; c < n; ++c) {
+          K->pt[c] = S.Dall[c] / cf + a0 * mesh.vol[c] / dt;
+          D[c] = 0.5 * cfg.lusgs_omega * S.Dsum[c] + K->pt[c];
+        }
+        S.prepare_wall_diag(D.data(), 0.5 * cfg.lusgs_omega);
+        K->solve(U.data(), fr, cfg.order, rhs.data(), D.data(), dU.data());
+      } else {
+        S.prepare_wall_diag(D.data(), 0.5 * cfg.lusgs_omega);
+        S.lusgs(rhs.data(), D.data(), dU.data());
+        if (cfg.lusgs_sweeps > 1) S.sgs_sweeps(rhs.data(), D.data(), dU.data(), cfg.lusgs_sweeps - 1);
+      }
       S.update(U.data(), dU.data());
     }
     total_inner += k;
@@ -540,6 +572,9 @@ int run_solver(const Config& cfg) {
   int nst = cfg.n_steps - nstart;
   std::printf("time-accurate phase: %d steps, %.2f inner iterations per step, %.2f s\n", nst,
               nst > 0 ? (double)total_inner / nst : 0.0, el);
+  if (K && nst > 0)
+    std::printf("krylov (time-accurate): %.2f GMRES iterations and %.2f residual evaluations per step\n",
+                (double)K->n_iter / nst, (double)(K->n_res + total_inner + nst) / nst);
   if (nstart == cfg.n_steps) {
     // nothing to do after a restart at the end: evaluate the final state for the surface output
     S.residual(Un.data(), frame_at(mt, cfg.n_steps), cfg.order);
@@ -564,7 +599,7 @@ int run_bench(const std::string& input, int nrep, int threads) {
   if (threads > 0) cfg.threads = threads;
   if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
   const double fdir[3] = {cfg.u_inf, cfg.v_inf, cfg.w_inf};
-  Mesh mesh = build_mesh(cfg.mesh, cfg.moment, fdir);
+  Mesh mesh = build_mesh(cfg.mesh, cfg.moment, fdir, cfg.ls_stencil);
   if (is_mesh) {
     for (auto& name : mesh.marker_names) cfg.bc[name] = "farfield";
   }

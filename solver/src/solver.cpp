@@ -475,6 +475,62 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
   }
 }
 
+// Additional symmetric Gauss-Seidel sweeps on (D + O) dU = rhs after lusgs() (which is the first
+// sweep from dU = 0): every cell uses the latest dU of all its neighbours. Same colouring as lusgs,
+// so the result is independent of the thread count.
+void Solver::sgs_sweeps(const double* rhs, const double* D, double* dU, int nsweep) {
+  const int ncol = (int)m.colour_start.size() - 1;
+  const int* hs = m.hf_start.data();
+  const int* hnb = m.hf_nb.data();
+  const int* hface = m.hf_face.data();
+  const double* Wp = W.data();
+  const double* nIp = nI.data();
+  const double* vnp = vnf.data();
+  const double* Lp = lamA.data();
+  const double* Ap = m.fA.data();
+  const double gg = g;
+  auto relax = [&](int c) {
+    double r[5];
+    for (int k = 0; k < 5; ++k) r[k] = rhs[5 * c + k];
+    for (int h = hs[c]; h < hs[c + 1]; ++h) {
+      int j = hnb[h];
+      if (j < 0) continue;
+      int f = hface[h];
+      double sg = j < c ? -1.0 : 1.0;  // outward normal of c
+      double n[3] = {sg * nIp[3 * f], sg * nIp[3 * f + 1], sg * nIp[3 * f + 2]};
+      double dF[5];
+      jac_vec(Wp + 5 * j, n, sg * vnp[f], gg, dU + 5 * j, dF);
+      double A = Ap[f], la = Lp[f];
+      for (int k = 0; k < 5; ++k) r[k] -= 0.5 * (A * dF[k] - la * dU[5 * j + k]);
+    }
+    double id = 1.0 / D[c];
+    int wk = wcell[c];
+    if (wk < 0) {
+      for (int k = 0; k < 5; ++k) dU[5 * c + k] = r[k] * id;
+    } else {
+      const double* o = &Minv[6 * wk];
+      dU[5 * c] = r[0] * id;
+      dU[5 * c + 1] = o[0] * r[1] + o[1] * r[2] + o[2] * r[3];
+      dU[5 * c + 2] = o[1] * r[1] + o[3] * r[2] + o[4] * r[3];
+      dU[5 * c + 3] = o[2] * r[1] + o[4] * r[2] + o[5] * r[3];
+      dU[5 * c + 4] = r[4] * id;
+    }
+  };
+#pragma omp parallel
+  for (int sw = 0; sw < nsweep; ++sw) {
+    for (int col = 0; col < ncol; ++col) {
+#pragma omp for schedule(dynamic, 1)
+      for (int bk = m.colour_start[col]; bk < m.colour_start[col + 1]; ++bk)
+        for (int c = m.block_start[bk]; c < m.block_start[bk + 1]; ++c) relax(c);
+    }
+    for (int col = ncol - 1; col >= 0; --col) {
+#pragma omp for schedule(dynamic, 1)
+      for (int bk = m.colour_start[col]; bk < m.colour_start[col + 1]; ++bk)
+        for (int c = m.block_start[bk + 1] - 1; c >= m.block_start[bk]; --c) relax(c);
+    }
+  }
+}
+
 int Solver::update(double* U, const double* dU) {
   // U += a dU per cell: a halved (down to 1/256) until the density stays above 2 % of its old
   // value and the pressure positive; then the entropy floor p >= smin rho^gamma (smin =

@@ -18,6 +18,7 @@ class Solver {
   void residual(const double* U, const Frame& fr, int order);
   // LU-SGS: solves (diag D + offdiag) dU = rhs; D per cell (scalar)
   void lusgs(const double* rhs, const double* D, double* dU);
+  void sgs_sweeps(const double* rhs, const double* D, double* dU, int nsweep);  // extra sweeps after lusgs
   void prepare_wall_diag(const double* D, double fac);  // call before lusgs
   // U += dU with positivity safeguard; returns number of cells where the update was damped
   int update(double* U, const double* dU);
