@@ -146,7 +146,8 @@ def main() -> None:
             time_to_answer(store, level)
             write_report(store)
     if args.only in (None, "openfoam"):
-        # explicit OpenFOAM needs ~1e5 sub-steps per cycle here: one resolved setting, 2 cycles
+        # explicit OpenFOAM: ~86 000 sub-steps per cycle here (dt 2.5e-8 s), projected ~6.6 h on one
+        # core for 2 cycles, and its steady start fails behind the base (docs/openfoam.md, ANF)
         time_to_answer(store, "coarse", solver="openfoam", settings=[(200, 2)])
     say(f"wrote {write_report(store)}")
 

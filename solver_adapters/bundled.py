@@ -38,7 +38,7 @@ class BundledSettings(BaseModel):
     #: LU-SGS diagonal over-relaxation (D = omega/2 sum lambda A + V/dtau); 1 is the usual
     #: choice, values well below 1 make the implicit update unstable (the solver diverges).
     lusgs_omega: float = Field(1.0, gt=0, le=2)
-    inner_max_iter: int = Field(20, ge=1)
+    inner_max_iter: int = Field(50, ge=1)
     inner_tol: float = Field(1e-3, gt=0, lt=1)
     cfl_inner: float = Field(100.0, gt=0)
     #: inner/steady iterations: LU-SGS iterations (default) or Newton-GMRES preconditioned by

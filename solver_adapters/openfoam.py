@@ -56,9 +56,11 @@ class OpenFOAMSettings(BaseModel):
     init_max_co: float = Field(2.0, gt=0, description="rhoPimpleFoam: Courant number of the local time step")
     init_chord_transits: float = Field(8.0, gt=0, description="rhoCentral: physical time of the start, in L/V")
     #: the impulsive start of a uniform supersonic flow expands to near vacuum behind a blunt base
-    #: (the ANF: negative T after ~40 explicit steps with vanLeer); upwind reconstruction survives it
+    #: (the ANF: negative T after ~40 explicit steps with vanLeer); upwind reconstruction survives
+    #: it, but on the ANF the switch to second order still failed after 1 L/V (docs/openfoam.md).
+    #: Off by default: the plate verification ran without it.
     init_first_order_transits: float = Field(
-        2.0, ge=0, description="rhoCentral: first part of the steady start with first-order (upwind) "
+        0.0, ge=0, description="rhoCentral: first part of the steady start with first-order (upwind) "
         "reconstruction, in L/V; the rest of init_chord_transits is second order (0 = off)")
     # rhoPimpleFoam time steps
     ddt_scheme: Literal["backward", "Euler", "CrankNicolson 0.9"] = "backward"
@@ -77,6 +79,12 @@ class OpenFOAMSettings(BaseModel):
     #: farfield: "fixed" = U, p, T of the free stream (exact for a supersonic farfield ahead of the
     #: body's Mach waves); "freestream" = freestreamVelocity/freestreamPressure (in/outflow switching)
     farfield: Literal["auto", "fixed", "freestream"] = "auto"
+    #: wall U: "moving_wall" = movingWallVelocity (the wall's whole velocity: a no-slip value, which
+    #: the inviscid scheme sees in its gradients); "slip" = fixedNormalInletOutletVelocity with the
+    #: normal part from movingWallVelocity (the mesh flux) and a zero-gradient tangential part.
+    #: "slip" removes rhoCentral's 10 kHz Cm ringing on the plate (docs/openfoam.md); the plate
+    #: verification of the default ran with "moving_wall".
+    wall_velocity: Literal["moving_wall", "slip"] = "moving_wall"
     #: 2-D one-cell-thick meshes get `empty` on the symmetry faces: None = decide from the mesh
     two_d: bool | None = None
 

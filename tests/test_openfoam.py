@@ -166,8 +166,10 @@ def test_central_steady_start_phases(tmp_path):
         assert re.search(r"reconstruct\(rho\)\s+(\w+);", fvs).group(1) == ("upwind" if first else "vanLeer")
     # prepare() renders the last phase; 0 switches the first-order part off; rhoPimpleFoam: one run
     assert ad.context(job, "init", PATCHES)["first_order"] is False
-    job.solver_settings = {"init_first_order_transits": 0}
+    job.solver_settings = {}  # default: off
     assert ad.init_phases(job) == [(pytest.approx(8.0 * LV), False)]
+    job.solver_settings = {"init_first_order_transits": 9.0}  # longer than the start: all first order
+    assert ad.init_phases(job) == [(pytest.approx(8.0 * LV), True)]
     job.solver_settings = {"solver": "rhoPimpleFoam"}
     assert len(ad.init_phases(job)) == 1
 
@@ -206,6 +208,11 @@ def test_fields_round_trip(tmp_path):
     assert p["boundaryField"]["farfield"]["supersonic"] == ["true"]
     T = parse_foam((case / "0/T").read_text())
     assert num(T["boundaryField"]["farfield"]["inletValue"][1:]) == pytest.approx(T_INF)
+    # slip wall moving with the mesh: normal part from movingWallVelocity, tangential zero-gradient
+    job.solver_settings = {"wall_velocity": "slip"}
+    w = parse_foam((render(tmp_path, job, "motion") / "0/U").read_text())["boundaryField"]["wall"]
+    assert w["type"] == ["fixedNormalInletOutletVelocity"] and w["fixTangentialInflow"] == ["false"]
+    assert w["normalVelocity"]["type"] == ["movingWallVelocity"]
     # the velocity of the free stream is the one of the flow state: |U| = M a
     assert np.linalg.norm(vec(U["internalField"])) == pytest.approx(M_INF * math.sqrt(GAMMA * R_GAS * T_INF))
 
@@ -366,9 +373,10 @@ def test_openfoam_plate_steady_and_pitch(tmp_path):
 
     # pitching about the quarter chord with the default rhoCentralDyMFoam (serial: faster than MPI
     # on 2000 cells): a sixth of a cycle at 24 steps per cycle, from a steady start of 3 chord transits
+    # (the first one first order)
     steps = []
     job = make_job(tmp_path / "pitch", mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1, spc=24,
-                   span=mesh.span, settings={"init_chord_transits": 3.0})
+                   span=mesh.span, settings={"init_chord_transits": 3.0, "init_first_order_transits": 1.0})
     job.times = job.times[:5]
     raw = ad.run(job, progress=lambda i, n, r: steps.append((i, n)))
     d = raw.data
@@ -377,6 +385,11 @@ def test_openfoam_plate_steady_and_pitch(tmp_path):
     assert len(d) == 4 and np.allclose(d.time, job.times[1:], rtol=1e-9)
     assert steps[-1] == (4, 4)
     assert (d.inner_iters >= 1).all()  # explicit sub-steps per time level
+    # two-phase steady start: first order to 1 L/V, then second order from there to 3 L/V
+    LV = job.reference_length / job.flow.velocity
+    written = sorted(float(p.name) for p in (tmp_path / "pitch" / "init").iterdir() if p.name[0].isdigit())
+    assert np.allclose(written[1:], [1.0 * LV, 3.0 * LV], rtol=1e-3), written
+    assert "upwind" not in (tmp_path / "pitch" / "init" / "system" / "fvSchemes").read_text()
     # quasi-steady: CN follows alpha = A sin(wt) (phase lag below a few degrees at k = 0.05)
     alpha = job.kinematics.alpha(d.time.to_numpy())
     cn_alpha = np.polyfit(alpha, d.CN.to_numpy(), 1)[0]

@@ -95,9 +95,12 @@ def test_issue3_cone_surface_pressure_and_shock(tmp_path, mesh_cache):
 
 
 def test_issue3_galilean_constant_plunge(tmp_path, mesh_cache):
-    """verification.md 4 at small size (plate tiny): within 0.5 % (coarse in `make validate`)."""
+    """verification.md 4 at small size (plate tiny): within 0.5 % (coarse in `make validate`).
+
+    The steady start of the moving run already sees the plunge's grid velocity, so a few
+    physical steps show it is (and stays) the moving body's steady state."""
     from fosc.verification import galilean_check
 
-    rec = galilean_check("plate", "tiny", tmp_path, 0.05, mesh_root=mesh_cache,
+    rec = galilean_check("plate", "tiny", tmp_path, 0.05, mesh_root=mesh_cache, flow_times=5.0, steps=10,
                          settings={"inner_max_iter": 60, "inner_tol": 1e-5})
     assert abs(rec["relative_difference"]) < 0.005, rec
