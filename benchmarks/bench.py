@@ -126,6 +126,16 @@ def write_report(store: Store) -> Path:
                 lines += ["", f"**Time to answer (within 1 % of the reference): {best['wall_s']:.0f} s** "
                           f"({best['steps_per_cycle']} steps per cycle x {best['cycles']} cycles)."]
             lines.append("")
+    of = [v for k, v in store.data.items() if k.startswith("tta/openfoam/coarse/") and "error" not in v]
+    bd = store.get("tta/bundled/coarse/s200c2") or store.get("tta/bundled/coarse/s200c3")
+    if of and bd:
+        o = of[0]
+        lines += ["## OpenFOAM against the bundled solver, same ANF coarse mesh, same case", "",
+                  "| solver | steps/cycle x cycles | damping sum | Cm_alpha | wall [s] |", "|---|---|---|---|---|",
+                  f"| bundled | {bd['steps_per_cycle']} x {bd['cycles']} | {bd['damping_sum']:.2f} | {bd['Cm_alpha']:.3f} | {bd['wall_s']:.0f} |",
+                  f"| openfoam | {o['steps_per_cycle']} x {o['cycles']} | {o['damping_sum']:.2f} | {o['Cm_alpha']:.3f} | {o['wall_s']:.0f} |",
+                  "", f"Ratios OpenFOAM / bundled: wall time {o['wall_s'] / bd['wall_s']:.1f}, "
+                  f"damping sum {o['damping_sum'] / bd['damping_sum']:.3f}.", ""]
     out = REPO / "docs" / "performance.md"
     out.write_text("\n".join(lines) + "\n")
     return out
