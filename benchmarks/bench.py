@@ -93,7 +93,10 @@ def time_to_answer(store: Store, level: str, solver: str = "bundled", settings=T
 def write_report(store: Store) -> Path:
     lines = ["# Performance of the bundled solver", "",
              "Machine: 2 cores, 24 GiB. Produced by `make bench` (benchmarks/bench.py); raw numbers in",
-             "[bench/results.json](bench/results.json). Re-running resumes; `--force` re-measures.", ""]
+             "[bench/results.json](bench/results.json). Re-running resumes; `--force` re-measures.",
+             "The numbers committed so far were measured while other jobs shared the two cores (load 4-8);",
+             "an idle machine gives higher throughput. Peak RSS per cell includes the fixed start-up memory,",
+             "which dominates on the small meshes.", ""]
     rows = [(k, v) for k, v in sorted(store.data.items()) if k.startswith("throughput/")]
     if rows:
         lines += ["## Residual throughput (second order, Venkatakrishnan limiter, HLLC)", "",
