@@ -3,17 +3,12 @@ from __future__ import annotations
 
 from .base import CaseJob, FlowState, RawHistory, SolverAdapter
 from .bundled import BundledAdapter
+from .openfoam import OpenFOAMAdapter
 
 REGISTRY: dict[str, type[SolverAdapter]] = {
     BundledAdapter.name: BundledAdapter,
+    OpenFOAMAdapter.name: OpenFOAMAdapter,
 }
-
-try:  # the OpenFOAM adapter is optional at import time while it is being written
-    from .openfoam import OpenFOAMAdapter
-
-    REGISTRY[OpenFOAMAdapter.name] = OpenFOAMAdapter
-except ImportError:  # pragma: no cover
-    pass
 
 DEFAULT_SOLVER = BundledAdapter.name
 
