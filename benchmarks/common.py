@@ -27,8 +27,11 @@ class Store:
         return key in self.data and not self.force
 
     def put(self, key: str, value) -> None:
+        # re-read first: two benchmark processes may share the store, neither may drop the other's keys
+        if self.path.exists():
+            self.data = json.loads(self.path.read_text())
         self.data[key] = value
-        tmp = self.path.with_suffix(".tmp")
+        tmp = self.path.with_suffix(f".{os.getpid()}.tmp")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         tmp.write_text(json.dumps(self.data, indent=1, sort_keys=True))
         os.replace(tmp, self.path)

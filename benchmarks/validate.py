@@ -11,6 +11,7 @@ Items (../shared/reference/verification.md and issue 3):
 Each item writes its numbers to docs/validation/results.json as it finishes (resumable; --force
 re-runs) and docs/validation.md is regenerated from them.
 Usage: python benchmarks/validate.py [--only cone,plate,galilean,anf] [--plate-level coarse]
+       [--plate-variants ,-t010,-thin075] [--anf-levels coarse,medium,fine]
 """
 from __future__ import annotations
 
@@ -59,23 +60,33 @@ def cone(store: Store, level: str) -> None:
 PLATE_SWEEP_OPTIONS = {"openfoam": ["--cycles", "2", "--steps-per-cycle", "100"]}
 
 
-def plate(store: Store, level: str, solver: str = "bundled") -> None:
-    key = f"plate/{solver}/{level}"
+#: the plate at other thicknesses (tag, spec): linear theory has no thickness, the solver has, so the
+#: thickness study separates the thickness effect (second order, linear in t/c) from discretisation error
+PLATE_VARIANTS = {"": CASES / "plate.toml",
+                  "-t010": REPO / "benchmarks" / "plate-t010.toml",
+                  "-thin075": REPO / "benchmarks" / "plate-thin.toml"}
+
+
+def plate(store: Store, level: str, solver: str = "bundled", tag: str = "") -> None:
+    key = f"plate/{solver}/{level}{tag}"
     if store.has(key):
         return
     from fosc.history import read_history
+    from fosc.spec import load_spec
     from fosc.verification import plate_theory
 
-    study = RUNS / f"plate-{solver}-{level}"
-    say(f"plate, {solver}, {level}: three modes")
+    spec_file = PLATE_VARIANTS[tag]
+    study = RUNS / f"plate-{solver}-{level}{tag}"
+    say(f"plate, {solver}, {level}{tag}: three modes")
     extra = PLATE_SWEEP_OPTIONS.get(solver, [])
-    wall = fosc("sweep", "--case", str(CASES / "plate.toml"), "--alphas", "0", "--modes", "pitch,plunge,flap",
+    wall = fosc("sweep", "--case", str(spec_file), "--alphas", "0", "--modes", "pitch,plunge,flap",
                 "--level", level, "--solver", solver, "--jobs", "1", *extra, "--study", str(study),
                 log=study / "sweep.log")
     fosc("separate", str(study), log=study / "separate.log")
     row = pd.read_csv(study / "results" / "derivatives.csv").iloc[0]
     theory = plate_theory(1.96, 0.25)
-    rec = {"level": level, "solver": solver, "wall_s": wall, "sweep_options": extra}
+    rec = {"level": level, "solver": solver, "wall_s": wall, "sweep_options": extra,
+           "spec": str(spec_file.relative_to(REPO)), "thickness_ratio": plate_thickness(spec_file)}
     # solver wall time per mode from the histories (the sweep skips finished cases, so `wall` may be
     # only the separation of an earlier sweep's results)
     import datetime as dt
@@ -92,6 +103,24 @@ def plate(store: Store, level: str, solver: str = "bundled") -> None:
     rec["closure_Cm_alpha"] = float(row["closure_Cm_alpha"])
     store.put(key, rec)
     say("  " + ", ".join(f"{k} {rec[k]:.4f} ({100 * rec[k + '_error']:+.1f} %)" for k in theory if k + "_error" in rec))
+
+
+def plate_thickness(spec_file: Path) -> float:
+    from fosc.mesh.plate import Params
+    from fosc.spec import load_spec
+
+    return Params(**load_spec(spec_file).body.params).thickness_ratio
+
+
+def busemann_cm_alpha(mach: float, h: float, tau: float, gamma: float = 1.4) -> float:
+    """Steady Cm_alpha of a symmetric double wedge (thickness ratio tau) to second order (Busemann).
+
+    Cp = C1 theta + C2 theta^2 on each face; the theta^2 cross term 2 theta_thickness alpha cancels in
+    the normal force but not in the moment: Cm_alpha = (4/beta)(h - 1/2) + C2 tau, for any pivot h.
+    """
+    b2 = mach**2 - 1.0
+    c2 = ((gamma + 1) * mach**4 - 4 * b2) / (2 * b2**2)
+    return 4 / math.sqrt(b2) * (h - 0.5) + c2 * tau
 
 
 def galilean(store: Store, level: str, w_over_v: float = 0.05) -> None:
@@ -146,6 +175,29 @@ def richardson(h: list[float], f: list[float]) -> dict:
     return {"order": p, "extrapolated": f_ext, "gci_fine": gci, "monotone": bool(s > 0)}
 
 
+def thickness_study(rows: list[dict], th: dict) -> list[str]:
+    """The thickness effect: Busemann's second-order steady Cm_alpha, and each derivative fitted
+    linearly in t/c over the thicknesses run, its t/c -> 0 intercept against linear theory."""
+    rows = [v for v in rows if "thickness_ratio" in v]
+    if len(rows) < 2:
+        return []
+    tau = np.array([v["thickness_ratio"] for v in rows])
+    L = ["Thickness study (bundled, coarse). Second-order (Busemann) theory adds C2 t/c to the steady",
+         "Cm_alpha of the double wedge (C2 = 1.489 at M 1.96); the linear theory of the acceptance test has",
+         "no thickness, so part of the error above is physics, not discretisation:", "",
+         "| t/c | Cm_alpha, Busemann 2nd order | Cm_alpha, fosc | difference |", "|---|---|---|---|"]
+    for v in sorted(rows, key=lambda v: v["thickness_ratio"]):
+        b = busemann_cm_alpha(1.96, 0.25, v["thickness_ratio"])
+        L.append(f"| {100 * v['thickness_ratio']:.2f} % | {b:.4f} | {v['Cm_alpha']:.4f} | {100 * (v['Cm_alpha'] / b - 1):+.2f} % |")
+    L += ["", f"Each derivative fitted as a + b t/c over t/c = {', '.join(f'{100 * t:.2f} %' for t in sorted(tau))}; "
+          "the intercept a is the zero-thickness value that linear theory describes:", "",
+          "| derivative | linear theory | intercept a (t/c -> 0) | error | slope b |", "|---|---|---|---|---|"]
+    for name in ("Cm_alpha", "Cmq", "Cm_alphadot", "damping_sum"):
+        b, a = np.polyfit(tau, [v[name] for v in rows], 1)
+        L.append(f"| {name} | {th[name]:.4f} | {a:.4f} | {100 * (a / th[name] - 1):+.2f} % | {b:.3f} |")
+    return L + [""]
+
+
 def write_report(store: Store) -> Path:
     from fosc.verification import CONE_M196, plate_theory
 
@@ -160,15 +212,18 @@ def write_report(store: Store) -> Path:
     plates = [v for k, v in sorted(store.data.items()) if k.startswith("plate/")]
     if plates:
         th = plate_theory(1.96, 0.25)
-        L += ["## 2-D thin plate (1.5 % double wedge), M 1.96, pivot c/4, A 0.5 deg, k 0.05", "",
-              "Linear theory (verification.md 1) against the whole fosc pipeline (three modes, fit, separation).", "",
-              "| solver | mesh | Cm_alpha | Cmq | Cm_alphadot | Cmq + Cm_alphadot | closure (damping) |", "|---|---|---|---|---|---|---|",
-              f"| linear theory | — | {th['Cm_alpha']:.4f} | {th['Cmq']:.4f} | {th['Cm_alphadot']:.4f} | {th['damping_sum']:.4f} | 0 |"]
-        for v in plates:
+        L += ["## 2-D thin plate (symmetric double wedge), M 1.96, pivot c/4, A 0.5 deg, k 0.05", "",
+              "Linear theory (verification.md 1) against the whole fosc pipeline (three modes, fit, separation);",
+              "errors relative to linear theory, which has no thickness.", "",
+              "| solver | mesh | t/c | Cm_alpha | Cmq | Cm_alphadot | Cmq + Cm_alphadot | closure (damping) |",
+              "|---|---|---|---|---|---|---|---|",
+              f"| linear theory | — | 0 | {th['Cm_alpha']:.4f} | {th['Cmq']:.4f} | {th['Cm_alphadot']:.4f} | {th['damping_sum']:.4f} | 0 |"]
+        for v in sorted(plates, key=lambda v: (v["solver"], -v.get("thickness_ratio", 0.015))):
             cell = lambda n: f"{v[n]:.4f} ({100 * v[n + '_error']:+.1f} %)"  # noqa: E731
-            L.append(f"| {v['solver']} | {v['level']} | {cell('Cm_alpha')} | {cell('Cmq')} | {cell('Cm_alphadot')} | "
-                     f"{cell('damping_sum')} | {100 * v['closure_damping']:+.2f} % |")
+            L.append(f"| {v['solver']} | {v['level']} | {100 * v.get('thickness_ratio', 0.015):.2f} % | {cell('Cm_alpha')} "
+                     f"| {cell('Cmq')} | {cell('Cm_alphadot')} | {cell('damping_sum')} | {100 * v['closure_damping']:+.2f} % |")
         L.append("")
+        L += thickness_study([v for v in plates if v["solver"] == "bundled" and v["level"].startswith("coarse")], th)
     gal = [v for k, v in sorted(store.data.items()) if k.startswith("galilean/")]
     if gal:
         L += ["## Galilean check (verification.md 4), plate", "",
@@ -201,8 +256,9 @@ def write_report(store: Store) -> Path:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", default="cone,plate,galilean,anf")
-    ap.add_argument("--plate-level", default="medium")
+    ap.add_argument("--plate-level", default="coarse")
     ap.add_argument("--plate-solvers", default="bundled", help="comma list: bundled,openfoam")
+    ap.add_argument("--plate-variants", default=",-t010,-thin075", help="comma list of PLATE_VARIANTS tags, e.g. ,-t010,-thin075")
     ap.add_argument("--cone-level", default="medium")
     ap.add_argument("--anf-levels", default="coarse,medium,fine")
     ap.add_argument("--force", action="store_true")
@@ -210,7 +266,8 @@ def main() -> None:
     store = Store(STORE, force=args.force)
     only = args.only.split(",")
     steps = [("cone", lambda: cone(store, args.cone_level)),
-             ("plate", lambda: [plate(store, args.plate_level, s) for s in args.plate_solvers.split(",")]),
+             ("plate", lambda: [plate(store, args.plate_level, s, t) for s in args.plate_solvers.split(",")
+                                for t in args.plate_variants.split(",")]),
              ("galilean", lambda: galilean(store, "coarse")),
              ("anf", lambda: anf(store, tuple(args.anf_levels.split(","))))]
     for name, fn in steps:

@@ -19,7 +19,7 @@ from fosc.errors import FoscError
 from fosc.motion import MODES, omega_from_reduced_frequency
 
 BODY_KINDS = ("anf", "plate", "cone")
-MESH_LEVELS = ("tiny", "coarse", "medium", "fine")
+MESH_LEVELS = ("tiny", "coarse", "medium", "fine", "xfine")
 BC_TYPES = ("wall", "symmetry", "farfield", "outflow")
 #: marker name -> boundary condition when [solver.boundary_conditions] does not name it
 DEFAULT_BCS = {"wall": "wall", "symmetry": "symmetry", "farfield": "farfield", "outflow": "outflow"}
@@ -132,7 +132,7 @@ class SweepSpec(_Strict):
 class MeshSpec(_Strict):
     """[mesh]: refinement level (the body geometry is in [body])."""
 
-    level: Literal["tiny", "coarse", "medium", "fine"]
+    level: Literal["tiny", "coarse", "medium", "fine", "xfine"]
 
 
 class SolverSpec(_Strict):

@@ -25,7 +25,7 @@ from . import anf, cache, cone, plate
 from .cache import MESH_MODULE_VERSION
 
 BODIES = ("anf", "plate", "cone")
-LEVELS = ("tiny", "coarse", "medium", "fine")
+LEVELS = ("tiny", "coarse", "medium", "fine", "xfine")
 _MODULES = {"anf": anf, "plate": plate, "cone": cone}
 
 __all__ = ["BODIES", "LEVELS", "MeshResult", "MeshError", "MeshInputError", "build_mesh",

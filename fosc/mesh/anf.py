@@ -52,7 +52,7 @@ class Params(BaseModel):
 
 # size scale per level (sizes and growth rate scale together, so the size function is
 # refined uniformly): cells grow ~3.4x per level
-LEVEL_FACTOR = {"tiny": 3.0, "coarse": 1.55, "medium": 1.0, "fine": 0.68}
+LEVEL_FACTOR = {"tiny": 3.0, "coarse": 1.55, "medium": 1.0, "fine": 0.68, "xfine": 0.47}
 
 
 def span(p: Params):

@@ -33,7 +33,7 @@ class Params(BaseModel):
     growth: float = Field(0.13, gt=0, le=1)
 
 
-LEVEL_FACTOR = {"tiny": 3.0, "coarse": 1.55, "medium": 1.0, "fine": 0.68}
+LEVEL_FACTOR = {"tiny": 3.0, "coarse": 1.55, "medium": 1.0, "fine": 0.68, "xfine": 0.47}
 
 
 def span(p: Params):

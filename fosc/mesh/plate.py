@@ -36,7 +36,7 @@ class Params(BaseModel):
 
 
 # 2-D cell counts grow ~4x per level
-LEVEL_FACTOR = {"tiny": 4.0, "coarse": 2.0, "medium": 1.0, "fine": 0.5}
+LEVEL_FACTOR = {"tiny": 4.0, "coarse": 2.0, "medium": 1.0, "fine": 0.5, "xfine": 0.25}
 
 
 def span(p: Params):
