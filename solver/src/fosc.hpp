@@ -74,6 +74,7 @@ struct Mesh {
   std::vector<int> hf_start, hf_nb, hf_face;
   std::vector<double> hf_w, hf_dx;        // Green-Gauss weight (3), face centroid - cell centroid (3)
   std::vector<int> st_start, st_nb;       // least-squares stencil: vertex neighbours (CSR, sorted)
+  std::vector<float> st_w;                // its weights 1/|dx|^2, rounded to float (ls_inv uses the same)
   std::vector<double> ls_inv;             // inverse weighted LS normal matrix (xx xy xz yy yz zz) per cell
   // faces
   std::vector<int> fL, fR;

@@ -649,18 +649,20 @@ int run_bench(const std::string& input, int nrep, int threads) {
       std::vector<std::array<double, 3>> wts;
       if (cfg.gradient == 0) {
         const double* o = &mesh.ls_inv[6 * c];
-        auto add = [&](const double* dx) {
-          double iw = 1.0 / (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]);
+        auto add = [&](const double* dx, double iw) {
           wts.push_back({iw * (o[0] * dx[0] + o[1] * dx[1] + o[2] * dx[2]), iw * (o[1] * dx[0] + o[3] * dx[1] + o[4] * dx[2]),
                          iw * (o[2] * dx[0] + o[4] * dx[1] + o[5] * dx[2])});
         };
         for (int q = mesh.st_start[c]; q < mesh.st_start[c + 1]; ++q) {
           int j = mesh.st_nb[q];
           double dx[3] = {mesh.xc[3 * j] - mesh.xc[3 * c], mesh.xc[3 * j + 1] - mesh.xc[3 * c + 1], mesh.xc[3 * j + 2] - mesh.xc[3 * c + 2]};
-          add(dx);
+          add(dx, (double)mesh.st_w[q]);
         }
         for (int h = mesh.hf_start[c]; h < mesh.hf_start[c + 1]; ++h)
-          if (mesh.hf_nb[h] < 0) add(&mesh.hf_dx[3 * h]);
+          if (mesh.hf_nb[h] < 0) {
+            const double* dx = &mesh.hf_dx[3 * h];
+            add(dx, 1.0 / (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]));
+          }
       } else {
         for (int h = mesh.hf_start[c]; h < mesh.hf_start[c + 1]; ++h)
           wts.push_back({mesh.hf_w[3 * h], mesh.hf_w[3 * h + 1], mesh.hf_w[3 * h + 2]});

@@ -132,6 +132,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
   const bool use_ls = cfg.gradient == 0;
   const int* sts = m.st_start.data();
   const int* stn = m.st_nb.data();
+  const float* stw = m.st_w.data();
   const double* lsi = m.ls_inv.data();
   const double* xcp = m.xc.data();
   const double* hdx = m.hf_dx.data();
@@ -184,15 +185,16 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
         if (use_ls) {
           // weighted least squares: g = Minv sum_j (dx_j / |dx_j|^2) (phi_j - phi_c)
           const double* xi = xcp + 3 * c;
-          double sx[15] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
-          auto acc = [&](const double* wj, double dx0, double dx1, double dx2) {
-            double iw = 1.0 / (dx0 * dx0 + dx1 * dx1 + dx2 * dx2);
+          // sums by direction, each a run over the 5 variables: lets the compiler use SIMD across them
+          double sx0[5] = {0, 0, 0, 0, 0}, sx1[5] = {0, 0, 0, 0, 0}, sx2[5] = {0, 0, 0, 0, 0};
+          auto acc = [&](const double* wj, double dx0, double dx1, double dx2, double iw) {
             dx0 *= iw; dx1 *= iw; dx2 *= iw;
+#pragma omp simd
             for (int k = 0; k < 5; ++k) {
               double d = wj[k] - wi[k];
-              sx[3 * k] += dx0 * d;
-              sx[3 * k + 1] += dx1 * d;
-              sx[3 * k + 2] += dx2 * d;
+              sx0[k] += dx0 * d;
+              sx1[k] += dx1 * d;
+              sx2[k] += dx2 * d;
               mn[k] = std::min(mn[k], d);
               mx[k] = std::max(mx[k], d);
             }
@@ -200,18 +202,18 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
           for (int q = sts[c]; q < sts[c + 1]; ++q) {
             int j = stn[q];
             const double* xj = xcp + 3 * j;
-            acc(Wp + 5 * j, xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]);
+            acc(Wp + 5 * j, xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2], (double)stw[q]);
           }
           for (int h = h0; h < h1; ++h)
             if (hnb[h] < 0) {
               const double* dx = hdx + 3 * h;
-              acc(Wbp + 5 * (hface[h] - nfi), dx[0], dx[1], dx[2]);
+              acc(Wbp + 5 * (hface[h] - nfi), dx[0], dx[1], dx[2], 1.0 / (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]));
             }
           const double* o = lsi + 6 * c;
           for (int k = 0; k < 5; ++k) {
-            gr[3 * k] = o[0] * sx[3 * k] + o[1] * sx[3 * k + 1] + o[2] * sx[3 * k + 2];
-            gr[3 * k + 1] = o[1] * sx[3 * k] + o[3] * sx[3 * k + 1] + o[4] * sx[3 * k + 2];
-            gr[3 * k + 2] = o[2] * sx[3 * k] + o[4] * sx[3 * k + 1] + o[5] * sx[3 * k + 2];
+            gr[3 * k] = o[0] * sx0[k] + o[1] * sx1[k] + o[2] * sx2[k];
+            gr[3 * k + 1] = o[1] * sx0[k] + o[3] * sx1[k] + o[4] * sx2[k];
+            gr[3 * k + 2] = o[2] * sx0[k] + o[4] * sx1[k] + o[5] * sx2[k];
           }
         } else {
           for (int h = h0; h < h1; ++h) {
