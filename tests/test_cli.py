@@ -252,6 +252,18 @@ def _rows(csv: Path) -> int:
         return 0
 
 
+def _slow_smoke_spec(tmp_path: Path) -> str:
+    """The smoke spec with every time step held to 30 inner iterations: a step takes ~0.1 s instead
+    of ~0.01 s, so a signal sent a few steps in surely lands before the run ends."""
+    from fosc.spec import resolve_case_path
+
+    text = resolve_case_path("smoke").read_text()
+    assert "inner_max_iter = 4\ninner_tol = 1e-2" in text
+    spec = tmp_path / "smoke-slow.toml"
+    spec.write_text(text.replace("inner_max_iter = 4\ninner_tol = 1e-2", "inner_max_iter = 30\ninner_tol = 1e-12"))
+    return str(spec)
+
+
 @pytest.mark.parametrize("how", ["ctrl-c", "kill"])
 def test_issue2_interrupted_run_resumes_from_checkpoint(tmp_path, anf_tiny_mesh, solver_available, how):
     """`fosc run` stopped a few time steps in (ctrl-c: SIGINT to fosc; kill: SIGKILL to fosc and the
@@ -269,7 +281,7 @@ def test_issue2_interrupted_run_resumes_from_checkpoint(tmp_path, anf_tiny_mesh,
     st = tmp_path / "st"
     seed_study_mesh(st, anf_tiny_mesh)
     n_steps, every = 2 * 24, 6  # smoke spec: checkpoint_every = 6
-    cmd = [fosc_exe(), "run", "--case", "smoke", "--mode", "pitch", "--alpha", "0",
+    cmd = [fosc_exe(), "run", "--case", _slow_smoke_spec(tmp_path), "--mode", "pitch", "--alpha", "0",
            "--steps-per-cycle", "24", "--threads", "1", "--study", str(st)]
     case_dir = st / "cases" / "pitch_a0"
     csv = case_dir / "history.csv"
@@ -339,7 +351,7 @@ def test_issue2_interrupted_sweep_starts_no_further_case_and_resumes(tmp_path, a
 
     st = tmp_path / "st"
     seed_study_mesh(st, anf_tiny_mesh)
-    cmd = [fosc_exe(), "sweep", "--case", "smoke", "--modes", "pitch,flap", "--alphas", "0", "--jobs", "1",
+    cmd = [fosc_exe(), "sweep", "--case", _slow_smoke_spec(tmp_path), "--modes", "pitch,flap", "--alphas", "0", "--jobs", "1",
            "--study", str(st)]
     csv = st / "cases" / "pitch_a0" / "history.csv"
     with open(tmp_path / "err1", "w") as err:

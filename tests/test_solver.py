@@ -50,7 +50,8 @@ def test_issue3_restart_continues_bit_for_bit(tmp_path, mesh_cache):
     """A run killed after its checkpoint and restarted gives the same history to the last bit."""
     adapter = get_adapter("bundled")
     _, job = real_job("smoke", "pitch", 5.0, tmp_path / "a", mesh_cache, cycles=2, steps_per_cycle=12)
-    job.solver_settings = {**job.solver_settings, "checkpoint_every": 6}
+    # 30 inner iterations per step (~0.1 s): the kill at step 9 lands long before the run's end
+    job.solver_settings = {**job.solver_settings, "checkpoint_every": 6, "inner_max_iter": 30, "inner_tol": 1e-12}
     full = adapter.run(job).data
 
     _, job2 = real_job("smoke", "pitch", 5.0, tmp_path / "b", mesh_cache, cycles=2, steps_per_cycle=12)
