@@ -21,7 +21,7 @@ demo: setup
 	$(BIN)/fosc demo --study study-demo
 
 test: setup
-	$(BIN)/python -m pytest -q -ra
+	$(BIN)/python -m pytest -q -ra --durations=10
 
 test-fast: setup
 	$(BIN)/python -m pytest -q -ra -m "not slow"

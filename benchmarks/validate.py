@@ -8,9 +8,10 @@ Items (../shared/reference/verification.md and issue 3):
             sqrt(V^2 + w^2): same dimensional moment within 0.5 %
   anf       ANF alpha 0, pitch, coarse / medium / fine: Cm_alpha in [-20.5, -15], damping sum in
             [-310, -240], Richardson extrapolation and grid convergence index
+  anf_alpha ANF pitching at alpha0 20, 45, 85 deg, coarse: robustness (no reference numbers)
 Each item writes its numbers to docs/validation/results.json as it finishes (resumable; --force
 re-runs) and docs/validation.md is regenerated from them.
-Usage: python benchmarks/validate.py [--only cone,plate,galilean,anf] [--plate-level coarse]
+Usage: python benchmarks/validate.py [--only cone,plate,galilean,anf,anf_alpha] [--plate-level coarse]
        [--plate-variants ,-t010,-thin075] [--anf-levels coarse,medium,fine]
 """
 from __future__ import annotations
@@ -137,6 +138,16 @@ def galilean(store: Store, level: str, w_over_v: float = 0.05) -> None:
     say(f"  moment ratio - 1 = {rec['relative_difference']:+.2e}")
 
 
+def inner_convergence(h) -> dict:
+    """Mean inner iterations per time step and the share of steps that stopped at inner_max_iter."""
+    from fosc.solver_adapters.bundled import BundledSettings
+
+    its = h.data["inner_iters"].to_numpy()
+    spec = json.loads(h.attrs["case_spec"])
+    cap = int(spec.get("solver", {}).get("settings", {}).get("inner_max_iter", BundledSettings().inner_max_iter))
+    return {"inner_iters_mean": float(its.mean()), "inner_capped_fraction": float((its >= cap).mean())}
+
+
 def anf(store: Store, levels=("coarse", "medium", "fine"), steps: int = 50, cycles: int = 2) -> None:
     for level in levels:
         key = f"anf/{level}/s{steps}c{cycles}"
@@ -155,9 +166,40 @@ def anf(store: Store, levels=("coarse", "medium", "fine"), steps: int = 50, cycl
         rec = {"level": level, "cells": int(h.attrs["mesh_cells"]), "Cm_alpha": fit.coefficients["Cm_alpha"],
                "damping_sum": fit.coefficients["damping_sum"], "Cm0": fit.coefficients["Cm0"],
                "CN_alpha": fit.cn_coefficients.get("CN_alpha") if hasattr(fit, "cn_coefficients") else None,
-               "wall_s": wall, "steps_per_cycle": steps, "cycles": cycles}
+               "wall_s": wall, "steps_per_cycle": steps, "cycles": cycles, **inner_convergence(h)}
         store.put(key, rec)
         say(f"  Cm_alpha {rec['Cm_alpha']:.3f}, damping sum {rec['damping_sum']:.1f}, {wall:.0f} s")
+
+
+def anf_alpha(store: Store, alphas=(20.0, 45.0, 85.0), level: str = "coarse", steps: int = 50, cycles: int = 2) -> None:
+    """Robustness beyond the reference point: the ANF pitching at high alpha0 (no published reference
+    here; the numbers show that the steady start and the dual time stepping hold there)."""
+    from fosc.fit import fit_case
+    from fosc.history import read_history
+
+    for a in alphas:
+        key = f"anf_alpha/{level}/a{a:g}/s{steps}c{cycles}"
+        if store.has(key):
+            continue
+        study = RUNS / f"anf-{level}-a{a:g}-s{steps}c{cycles}"
+        say(f"ANF alpha {a:g} pitch, {level}, {steps} steps/cycle x {cycles} cycles")
+        rec = {"level": level, "alpha_deg": a, "steps_per_cycle": steps, "cycles": cycles}
+        try:
+            rec["wall_s"] = fosc("run", "--case", str(CASES / "anf.toml"), "--mode", "pitch", "--alpha", f"{a:g}",
+                                 "--level", level, "--steps-per-cycle", str(steps), "--cycles", str(cycles),
+                                 "--threads", "2", "--study", str(study), log=study / "run.log")
+        except RuntimeError as exc:
+            rec["error"] = str(exc)[-1500:]
+            store.put(key, rec)
+            say(f"  FAILED: {exc}")
+            continue
+        h = read_history(study / "results" / f"pitch_a{a:g}.h5")
+        fit = fit_case(h)
+        rec.update(cells=int(h.attrs["mesh_cells"]), Cm0=fit.coefficients["Cm0"], Cm_alpha=fit.coefficients["Cm_alpha"],
+                   damping_sum=fit.coefficients["damping_sum"], r2=fit.r2,
+                   inner_iters_mean=float(h.data["inner_iters"].mean()))
+        store.put(key, rec)
+        say(f"  Cm0 {rec['Cm0']:.3f}, Cm_alpha {rec['Cm_alpha']:.3f}, damping sum {rec['damping_sum']:.1f}, {rec['wall_s']:.0f} s")
 
 
 def richardson(h: list[float], f: list[float]) -> dict:
@@ -235,18 +277,39 @@ def write_report(store: Store) -> Path:
         L += ["## ANF, alpha 0, M 1.96, pivot 6.1 d, pitching (inviscid)", "",
               "Reference: transient RANS Cm_alpha -16.5, damping sum -268.7; range Cm_alpha about -18.8 (anf.md).",
               "Acceptance (issue 3): Cm_alpha in [-20.5, -15.0], damping sum in [-310, -240] on the medium mesh.", "",
-              "| mesh | cells | steps/cycle x cycles | Cm_alpha | Cmq + Cm_alphadot | wall [s] |", "|---|---|---|---|---|---|"]
-        L += [f"| {v['level']} | {v['cells']} | {v['steps_per_cycle']} x {v['cycles']} | {v['Cm_alpha']:.3f} | {v['damping_sum']:.1f} | {v['wall_s']:.0f} |" for v in anfs]
+              "| mesh | cells | steps/cycle x cycles | Cm_alpha | Cmq + Cm_alphadot | inner its/step (share at the cap) | wall [s] |",
+              "|---|---|---|---|---|---|---|"]
+        L += [f"| {v['level']} | {v['cells']} | {v['steps_per_cycle']} x {v['cycles']} | {v['Cm_alpha']:.3f} | {v['damping_sum']:.1f} "
+              f"| {v.get('inner_iters_mean', float('nan')):.1f} ({100 * v.get('inner_capped_fraction', float('nan')):.0f} %) | {v['wall_s']:.0f} |"
+              for v in anfs]
         three = {v["level"]: v for v in anfs}
         if all(l in three for l in ("coarse", "medium", "fine")):
             h = [three[l]["cells"] ** (-1 / 3) for l in ("fine", "medium", "coarse")]
             for q in ("damping_sum", "Cm_alpha"):
                 try:
-                    r = richardson(h, [three[l][q] for l in ("fine", "medium", "coarse")])
+                    vals = [three[l][q] for l in ("fine", "medium", "coarse")]
+                    r = richardson(h, vals)
+                    spread = (max(vals) - min(vals)) / abs(vals[0])
                     L.append(f"\n{q}: observed order {r['order']:.2f}, Richardson-extrapolated {r['extrapolated']:.2f}, "
-                             f"GCI(fine) {100 * r['gci_fine']:.2f} %{'' if r['monotone'] else ' (oscillatory convergence)'}.")
+                             f"GCI(fine) {100 * r['gci_fine']:.2f} %" + (
+                                 "." if r["monotone"] else
+                                 f" — but the convergence is oscillatory, so the observed order and the GCI are not "
+                                 f"reliable; the honest band is the spread of the three levels, {100 * spread:.2f} % of the fine value."))
                 except (ValueError, ZeroDivisionError) as exc:
                     L.append(f"\n{q}: Richardson extrapolation not possible ({exc}).")
+        L.append("")
+    hi = sorted((v for k, v in store.data.items() if k.startswith("anf_alpha/")), key=lambda v: v["alpha_deg"])
+    if hi:
+        L += ["## ANF at high alpha0, pitching (robustness; no reference numbers here)", "",
+              "| alpha0 [deg] | mesh | steps/cycle x cycles | Cm0 | Cm_alpha | Cmq + Cm_alphadot | R^2 | inner its/step | wall [s] |",
+              "|---|---|---|---|---|---|---|---|---|"]
+        for v in hi:
+            if "error" in v:
+                L.append(f"| {v['alpha_deg']:g} | {v['level']} | {v['steps_per_cycle']} x {v['cycles']} | failed: "
+                         f"{v['error'].splitlines()[-1][:120]} | | | | | |")
+            else:
+                L.append(f"| {v['alpha_deg']:g} | {v['level']} | {v['steps_per_cycle']} x {v['cycles']} | {v['Cm0']:.3f} "
+                         f"| {v['Cm_alpha']:.3f} | {v['damping_sum']:.1f} | {v['r2']:.5f} | {v['inner_iters_mean']:.1f} | {v['wall_s']:.0f} |")
         L.append("")
     out = REPO / "docs" / "validation.md"
     out.write_text("\n".join(L) + "\n")
@@ -255,7 +318,7 @@ def write_report(store: Store) -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--only", default="cone,plate,galilean,anf")
+    ap.add_argument("--only", default="cone,plate,galilean,anf,anf_alpha")
     ap.add_argument("--plate-level", default="coarse")
     ap.add_argument("--plate-solvers", default="bundled", help="comma list: bundled,openfoam")
     ap.add_argument("--plate-variants", default=",-t010,-thin075", help="comma list of PLATE_VARIANTS tags, e.g. ,-t010,-thin075")
@@ -269,7 +332,8 @@ def main() -> None:
              ("plate", lambda: [plate(store, args.plate_level, s, t) for s in args.plate_solvers.split(",")
                                 for t in args.plate_variants.split(",")]),
              ("galilean", lambda: galilean(store, "coarse")),
-             ("anf", lambda: anf(store, tuple(args.anf_levels.split(","))))]
+             ("anf", lambda: anf(store, tuple(args.anf_levels.split(",")))),
+             ("anf_alpha", lambda: anf_alpha(store))]
     for name, fn in steps:
         if name in only:
             try:
