@@ -57,7 +57,7 @@ def test_anf_reference_and_motion(anf):
     assert anf.reduced_frequency == pytest.approx(0.0898, rel=1e-12)
     assert anf.frequency_hz == pytest.approx(465.57, rel=1e-3)
     m = anf.motion
-    assert (m.amplitude_deg, m.cycles, m.steps_per_cycle, m.transient_cycles) == (1.0, 3, 200, 1)
+    assert (m.amplitude_deg, m.cycles, m.steps_per_cycle, m.transient_cycles) == (1.0, 3, 50, 1)
     assert anf.mesh.level == "medium"
 
 
