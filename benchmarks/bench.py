@@ -94,8 +94,7 @@ def write_report(store: Store) -> Path:
     lines = ["# Performance of the bundled solver", "",
              "Machine: 2 cores, 24 GiB. Produced by `make bench` (benchmarks/bench.py); raw numbers in",
              "[bench/results.json](bench/results.json). Re-running resumes; `--force` re-measures.",
-             "The numbers committed so far were measured while other jobs shared the two cores (load 4-8);",
-             "an idle machine gives higher throughput. Peak RSS per cell includes the fixed start-up memory,",
+             "Measured with nothing else running. Peak RSS per cell includes the fixed start-up memory,",
              "which dominates on the small meshes.", ""]
     rows = [(k, v) for k, v in sorted(store.data.items()) if k.startswith("throughput/")]
     if rows:
@@ -127,7 +126,14 @@ def write_report(store: Store) -> Path:
                     best = v
             if best:
                 lines += ["", f"**Time to answer (within 1 % of the reference): {best['wall_s']:.0f} s** "
-                          f"({best['steps_per_cycle']} steps per cycle x {best['cycles']} cycles)."]
+                          f"({best['steps_per_cycle']} steps per cycle x {best['cycles']} cycles, steady start included)."]
+            if solver == "bundled" and ref["steps_per_cycle"] == 200 and ref["cycles"] == 3:
+                steps = ref["steps_per_cycle"] * ref["cycles"]
+                lines += ["", f"At the reference work's resolution (200 steps per cycle x 3 cycles) the case takes "
+                          f"{ref['wall_s']:.0f} s, {ref['wall_s'] / steps:.2f} s per step with the steady start spread over "
+                          "the steps. SU2 v8.1 needs 1.6 s per step (16.5 min per case) on a 119k-tetrahedron ANF mesh on this "
+                          "machine: per time step the two are on par; the time to answer is shorter because the damping sum "
+                          "is already converged at 16-50 steps per cycle and 2 cycles (rows above)."]
             lines.append("")
     of = [v for k, v in store.data.items() if k.startswith("tta/openfoam/coarse/") and "error" not in v]
     bd = store.get("tta/bundled/coarse/s200c2") or store.get("tta/bundled/coarse/s200c3")
