@@ -121,17 +121,17 @@ def write_report(store: Store) -> Path:
             for _, v in rows:
                 err = (v["damping_sum"] - ref["damping_sum"]) / ref["damping_sum"]
                 lines.append(f"| {v['steps_per_cycle']} | {v['cycles']} | {v['damping_sum']:.2f} | {100 * err:+.2f} % "
-                             f"| {v['Cm_alpha']:.3f} | {v['wall_s']:.0f} |")
+                             f"| {v['Cm_alpha']:.3f} | {v['wall_s']:.0f}{' (' + v['note'] + ')' if v.get('note') else ''} |")
                 if abs(err) <= 0.01 and (best is None or v["wall_s"] < best["wall_s"]):
                     best = v
             if best:
                 lines += ["", f"**Time to answer (within 1 % of the reference): {best['wall_s']:.0f} s** "
                           f"({best['steps_per_cycle']} steps per cycle x {best['cycles']} cycles, steady start included)."]
-            if solver == "bundled" and ref["steps_per_cycle"] == 200 and ref["cycles"] == 3:
+            if solver == "bundled" and level == "medium" and ref["steps_per_cycle"] == 200 and ref["cycles"] == 3:
                 steps = ref["steps_per_cycle"] * ref["cycles"]
                 lines += ["", f"At the reference work's resolution (200 steps per cycle x 3 cycles) the case takes "
                           f"{ref['wall_s']:.0f} s, {ref['wall_s'] / steps:.2f} s per step with the steady start spread over "
-                          "the steps. SU2 v8.1 needs 1.6 s per step (16.5 min per case) on a 119k-tetrahedron ANF mesh on this "
+                          "the steps (129k cells). SU2 v8.1 needs 1.6 s per step (16.5 min per case) on a 119k-tetrahedron ANF mesh on this "
                           "machine: per time step the two are on par; the time to answer is shorter because the damping sum "
                           "is already converged at 16-50 steps per cycle and 2 cycles (rows above)."]
             lines.append("")
