@@ -217,14 +217,14 @@ def richardson(h: list[float], f: list[float]) -> dict:
     return {"order": p, "extrapolated": f_ext, "gci_fine": gci, "monotone": bool(s > 0)}
 
 
-def thickness_study(rows: list[dict], th: dict) -> list[str]:
+def thickness_study(rows: list[dict], th: dict, level: str = "coarse") -> list[str]:
     """The thickness effect: Busemann's second-order steady Cm_alpha, and each derivative fitted
     linearly in t/c over the thicknesses run, its t/c -> 0 intercept against linear theory."""
     rows = [v for v in rows if "thickness_ratio" in v]
     if len(rows) < 2:
         return []
     tau = np.array([v["thickness_ratio"] for v in rows])
-    L = ["Thickness study (bundled, coarse). Second-order (Busemann) theory adds C2 t/c to the steady",
+    L = [f"Thickness study (bundled, {level} mesh). Second-order (Busemann) theory adds C2 t/c to the steady",
          "Cm_alpha of the double wedge (C2 = 1.489 at M 1.96); the linear theory of the acceptance test has",
          "no thickness, so part of the error above is physics, not discretisation:", "",
          "| t/c | Cm_alpha, Busemann 2nd order | Cm_alpha, fosc | difference |", "|---|---|---|---|"]
@@ -265,7 +265,8 @@ def write_report(store: Store) -> Path:
             L.append(f"| {v['solver']} | {v['level']} | {100 * v.get('thickness_ratio', 0.015):.2f} % | {cell('Cm_alpha')} "
                      f"| {cell('Cmq')} | {cell('Cm_alphadot')} | {cell('damping_sum')} | {100 * v['closure_damping']:+.2f} % |")
         L.append("")
-        L += thickness_study([v for v in plates if v["solver"] == "bundled" and v["level"].startswith("coarse")], th)
+        for level in ("coarse", "medium", "fine"):
+            L += thickness_study([v for v in plates if v["solver"] == "bundled" and v["level"].startswith(level)], th, level)
     gal = [v for k, v in sorted(store.data.items()) if k.startswith("galilean/")]
     if gal:
         L += ["## Galilean check (verification.md 4), plate", "",
