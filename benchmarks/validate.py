@@ -73,7 +73,6 @@ def plate(store: Store, level: str, solver: str = "bundled", tag: str = "") -> N
     if store.has(key):
         return
     from fosc.history import read_history
-    from fosc.spec import load_spec
     from fosc.verification import plate_theory
 
     spec_file = PLATE_VARIANTS[tag]
@@ -119,9 +118,13 @@ def busemann_cm_alpha(mach: float, h: float, tau: float, gamma: float = 1.4) -> 
     Cp = C1 theta + C2 theta^2 on each face; the theta^2 cross term 2 theta_thickness alpha cancels in
     the normal force but not in the moment: Cm_alpha = (4/beta)(h - 1/2) + C2 tau, for any pivot h.
     """
+    return 4 / math.sqrt(mach**2 - 1.0) * (h - 0.5) + busemann_c2(mach, gamma) * tau
+
+
+def busemann_c2(mach: float, gamma: float = 1.4) -> float:
+    """Busemann's second-order coefficient C2 of Cp = C1 theta + C2 theta^2."""
     b2 = mach**2 - 1.0
-    c2 = ((gamma + 1) * mach**4 - 4 * b2) / (2 * b2**2)
-    return 4 / math.sqrt(b2) * (h - 0.5) + c2 * tau
+    return ((gamma + 1) * mach**4 - 4 * b2) / (2 * b2**2)
 
 
 def galilean(store: Store, level: str, w_over_v: float = 0.05) -> None:
@@ -148,21 +151,25 @@ def inner_convergence(h) -> dict:
     return {"inner_iters_mean": float(its.mean()), "inner_capped_fraction": float((its >= cap).mean())}
 
 
+def anf_pitch(study: Path, level: str, alpha: float, steps: int, cycles: int):
+    """`fosc run` of the ANF pitching at alpha0 into `study`; returns (wall time, history, fit)."""
+    from fosc.fit import fit_case
+    from fosc.history import read_history
+
+    say(f"ANF alpha {alpha:g} pitch, {level}, {steps} steps/cycle x {cycles} cycles")
+    wall = fosc("run", "--case", str(CASES / "anf.toml"), "--mode", "pitch", "--alpha", f"{alpha:g}", "--level", level,
+                "--steps-per-cycle", str(steps), "--cycles", str(cycles), "--threads", "2",
+                "--study", str(study), log=study / "run.log")
+    h = read_history(study / "results" / f"pitch_a{alpha:g}.h5")
+    return wall, h, fit_case(h)
+
+
 def anf(store: Store, levels=("coarse", "medium", "fine"), steps: int = 50, cycles: int = 2) -> None:
     for level in levels:
         key = f"anf/{level}/s{steps}c{cycles}"
         if store.has(key):
             continue
-        study = RUNS / f"anf-{level}-s{steps}c{cycles}"
-        say(f"ANF alpha 0 pitch, {level}, {steps} steps/cycle x {cycles} cycles")
-        wall = fosc("run", "--case", str(CASES / "anf.toml"), "--mode", "pitch", "--alpha", "0", "--level", level,
-                    "--steps-per-cycle", str(steps), "--cycles", str(cycles), "--threads", "2",
-                    "--study", str(study), log=study / "run.log")
-        from fosc.fit import fit_case
-        from fosc.history import read_history
-
-        h = read_history(study / "results" / "pitch_a0.h5")
-        fit = fit_case(h)
+        wall, h, fit = anf_pitch(RUNS / f"anf-{level}-s{steps}c{cycles}", level, 0.0, steps, cycles)
         rec = {"level": level, "cells": int(h.attrs["mesh_cells"]), "Cm_alpha": fit.coefficients["Cm_alpha"],
                "damping_sum": fit.coefficients["damping_sum"], "Cm0": fit.coefficients["Cm0"],
                "CN_alpha": fit.cn_coefficients.get("CN_alpha") if hasattr(fit, "cn_coefficients") else None,
@@ -174,30 +181,20 @@ def anf(store: Store, levels=("coarse", "medium", "fine"), steps: int = 50, cycl
 def anf_alpha(store: Store, alphas=(20.0, 45.0, 85.0), level: str = "coarse", steps: int = 50, cycles: int = 2) -> None:
     """Robustness beyond the reference point: the ANF pitching at high alpha0 (no published reference
     here; the numbers show that the steady start and the dual time stepping hold there)."""
-    from fosc.fit import fit_case
-    from fosc.history import read_history
-
     for a in alphas:
         key = f"anf_alpha/{level}/a{a:g}/s{steps}c{cycles}"
         if store.has(key):
             continue
-        study = RUNS / f"anf-{level}-a{a:g}-s{steps}c{cycles}"
-        say(f"ANF alpha {a:g} pitch, {level}, {steps} steps/cycle x {cycles} cycles")
         rec = {"level": level, "alpha_deg": a, "steps_per_cycle": steps, "cycles": cycles}
         try:
-            rec["wall_s"] = fosc("run", "--case", str(CASES / "anf.toml"), "--mode", "pitch", "--alpha", f"{a:g}",
-                                 "--level", level, "--steps-per-cycle", str(steps), "--cycles", str(cycles),
-                                 "--threads", "2", "--study", str(study), log=study / "run.log")
+            rec["wall_s"], h, fit = anf_pitch(RUNS / f"anf-{level}-a{a:g}-s{steps}c{cycles}", level, a, steps, cycles)
         except RuntimeError as exc:
             rec["error"] = str(exc)[-1500:]
             store.put(key, rec)
             say(f"  FAILED: {exc}")
             continue
-        h = read_history(study / "results" / f"pitch_a{a:g}.h5")
-        fit = fit_case(h)
         rec.update(cells=int(h.attrs["mesh_cells"]), Cm0=fit.coefficients["Cm0"], Cm_alpha=fit.coefficients["Cm_alpha"],
-                   damping_sum=fit.coefficients["damping_sum"], r2=fit.r2,
-                   inner_iters_mean=float(h.data["inner_iters"].mean()))
+                   damping_sum=fit.coefficients["damping_sum"], r2=fit.r2, **inner_convergence(h))
         store.put(key, rec)
         say(f"  Cm0 {rec['Cm0']:.3f}, Cm_alpha {rec['Cm_alpha']:.3f}, damping sum {rec['damping_sum']:.1f}, {rec['wall_s']:.0f} s")
 
@@ -225,7 +222,7 @@ def thickness_study(rows: list[dict], th: dict, level: str = "coarse") -> list[s
         return []
     tau = np.array([v["thickness_ratio"] for v in rows])
     L = [f"Thickness study (bundled, {level} mesh). Second-order (Busemann) theory adds C2 t/c to the steady",
-         "Cm_alpha of the double wedge (C2 = 1.489 at M 1.96); the linear theory of the acceptance test has",
+         f"Cm_alpha of the double wedge (C2 = {busemann_c2(1.96):.3f} at M 1.96); the linear theory of the acceptance test has",
          "no thickness, so part of the error above is physics, not discretisation:", "",
          "| t/c | Cm_alpha, Busemann 2nd order | Cm_alpha, fosc | difference |", "|---|---|---|---|"]
     for v in sorted(rows, key=lambda v: v["thickness_ratio"]):
@@ -266,7 +263,7 @@ def write_report(store: Store) -> Path:
                      f"| {cell('Cmq')} | {cell('Cm_alphadot')} | {cell('damping_sum')} | {100 * v['closure_damping']:+.2f} % |")
         L.append("")
         for level in ("coarse", "medium", "fine"):
-            L += thickness_study([v for v in plates if v["solver"] == "bundled" and v["level"].startswith(level)], th, level)
+            L += thickness_study([v for v in plates if v["solver"] == "bundled" and v["level"] == level], th, level)
     gal = [v for k, v in sorted(store.data.items()) if k.startswith("galilean/")]
     if gal:
         L += ["## Galilean check (verification.md 4), plate", "",

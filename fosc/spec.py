@@ -132,7 +132,7 @@ class SweepSpec(_Strict):
 class MeshSpec(_Strict):
     """[mesh]: refinement level (the body geometry is in [body])."""
 
-    level: Literal["tiny", "coarse", "medium", "fine", "xfine"]
+    level: Literal[MESH_LEVELS]  # type: ignore[valid-type]  # the tuple above, one list of levels
 
 
 class SolverSpec(_Strict):
