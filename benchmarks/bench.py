@@ -90,6 +90,57 @@ def time_to_answer(store: Store, level: str, solver: str = "bundled", settings=T
         say(f"  damping sum {rec['damping_sum']:.2f}, Cm_alpha {rec['Cm_alpha']:.3f}, {rec['wall_s']:.0f} s")
 
 
+OPENFOAM_SPEC = str(REPO / "cases" / "anf-openfoam.toml")
+
+
+def compare_openfoam(store: Store, level: str = "coarse") -> None:
+    """Issue 4: the same case (cases/anf-openfoam.toml: pitch, alpha 0, 200 steps x 1 cycle fitted
+    whole from the steady state) with both solvers on the same mesh, one after the other.
+
+    An interrupted OpenFOAM run resumes from its checkpoint when this is run again; its wall time
+    is then that of the last segment only, and the record says `resumed`."""
+    for solver in ("bundled", "openfoam"):
+        key = f"compare/{level}/{solver}"
+        if store.has(key):
+            continue
+        study = RUNS / f"compare-{level}"
+        say(f"OpenFOAM comparison: {solver}, ANF {level}, {OPENFOAM_SPEC}")
+        try:
+            wall = fosc("run", "--case", OPENFOAM_SPEC, "--mode", "pitch", "--alpha", "0", "--level", level,
+                        "--solver", solver, "--threads", "2", "--study", str(study / solver),
+                        log=study / f"{solver}-bench.log")
+        except RuntimeError as exc:
+            say(f"failed: {exc}")
+            continue
+        rec = _damping(study / solver / "results" / "pitch_a0.h5")
+        case = study / solver / "cases" / "pitch_a0"
+        log = case / "motion.log"
+        resumed = log.exists() and "fosc: resuming" in log.read_text(errors="replace")
+        rec.update(solver=solver, level=level, cli_wall_s=wall, resumed=resumed)
+        if resumed:  # the history's start/finish stamps cover the last segment only
+            rec.update(last_segment_wall_s=rec["wall_s"], wall_s=logged_wall(case))
+        store.put(key, rec)
+        say(f"  damping sum {rec['damping_sum']:.2f}, Cm_alpha {rec['Cm_alpha']:.3f}, {rec['wall_s']:.0f} s")
+
+
+def logged_wall(case: Path) -> float:
+    """Wall time of an OpenFOAM case run in several segments: the last ClockTime of every solver
+    run in init.log and motion.log, plus the bundled steady start (mesh conversion not counted)."""
+    total = 0.0
+    for name in ("init.log", "motion.log"):
+        f = case / name
+        if not f.exists():
+            continue
+        for segment in re.split(r"^\$ ", f.read_text(errors="replace"), flags=re.M):
+            clocks = re.findall(r"ClockTime = ([0-9.]+) s", segment)
+            total += float(clocks[-1]) if clocks else 0.0
+    solver_log = case / "bundled-start" / "solver.log"
+    if solver_log.exists():
+        m = re.search(r"steady phase: .*?, ([0-9.]+) s", solver_log.read_text())
+        total += float(m.group(1)) if m else 0.0
+    return total
+
+
 def write_report(store: Store) -> Path:
     lines = ["# Performance of the bundled solver", "",
              "Machine: 2 cores, 24 GiB. Produced by `make bench` (benchmarks/bench.py); raw numbers in",
@@ -135,16 +186,25 @@ def write_report(store: Store) -> Path:
                           "machine: per time step the two are on par; the time to answer is shorter because the damping sum "
                           "is already converged at 16-50 steps per cycle and 2 cycles (rows above)."]
             lines.append("")
-    of = [v for k, v in store.data.items() if k.startswith("tta/openfoam/coarse/") and "error" not in v]
-    bd = store.get("tta/bundled/coarse/s200c2") or store.get("tta/bundled/coarse/s200c3")
-    if of and bd:
-        o = of[0]
-        lines += ["## OpenFOAM against the bundled solver, same ANF coarse mesh, same case", "",
-                  "| solver | steps/cycle x cycles | damping sum | Cm_alpha | wall [s] |", "|---|---|---|---|---|",
-                  f"| bundled | {bd['steps_per_cycle']} x {bd['cycles']} | {bd['damping_sum']:.2f} | {bd['Cm_alpha']:.3f} | {bd['wall_s']:.0f} |",
-                  f"| openfoam | {o['steps_per_cycle']} x {o['cycles']} | {o['damping_sum']:.2f} | {o['Cm_alpha']:.3f} | {o['wall_s']:.0f} |",
-                  "", f"Ratios OpenFOAM / bundled: wall time {o['wall_s'] / bd['wall_s']:.1f}, "
-                  f"damping sum {o['damping_sum'] / bd['damping_sum']:.3f}.", ""]
+    bd, of = store.get("compare/coarse/bundled"), store.get("compare/coarse/openfoam")
+    if bd:
+        lines += ["## OpenFOAM against the bundled solver: same ANF coarse mesh, same case, one run", "",
+                  "Command: `python benchmarks/bench.py --only openfoam`, which runs `fosc run --case "
+                  "cases/anf-openfoam.toml --mode pitch --alpha 0 --level coarse --solver S --threads 2` for "
+                  "S = bundled, then openfoam (pitch, alpha 0, 1 deg, k 0.0898, 200 steps x 1 cycle fitted "
+                  "whole from the steady state; OpenFOAM: rhoCentralDyMFoam on 2 MPI processes, started from "
+                  "the bundled steady state + 2 L/V of rhoCentralFoam; docs/openfoam.md).", "",
+                  "| solver | damping sum | Cm_alpha | fit R² | wall [s] |", "|---|---|---|---|---|",
+                  f"| bundled | {bd['damping_sum']:.2f} | {bd['Cm_alpha']:.3f} | {bd['r2']:.5f} | {bd['wall_s']:.0f} |"]
+        if of:
+            lines += [f"| openfoam | {of['damping_sum']:.2f} | {of['Cm_alpha']:.3f} | {of['r2']:.5f} | "
+                      f"{of['wall_s']:.0f}{' (resumed: solver clock times summed)' if of.get('resumed') else ''} |",
+                      "", f"**Ratios OpenFOAM / bundled: time to answer {of['wall_s'] / bd['wall_s']:.0f}, "
+                      f"damping sum {of['damping_sum'] / bd['damping_sum']:.3f}, "
+                      f"Cm_alpha {of['Cm_alpha'] / bd['Cm_alpha']:.3f}.**"]
+        else:
+            lines += ["| openfoam | (not finished: `make bench` resumes it from its checkpoint) | | | |"]
+        lines.append("")
     out = REPO / "docs" / "performance.md"
     out.write_text("\n".join(lines) + "\n")
     return out
@@ -165,9 +225,8 @@ def main() -> None:
             time_to_answer(store, level)
             write_report(store)
     if args.only in (None, "openfoam"):
-        # explicit OpenFOAM: ~86 000 sub-steps per cycle here (dt 2.5e-8 s), projected ~6.6 h on one
-        # core for 2 cycles, and its steady start fails behind the base (docs/openfoam.md, ANF)
-        time_to_answer(store, "coarse", solver="openfoam", settings=[(200, 2)])
+        compare_openfoam(store)
+        write_report(store)
     say(f"wrote {write_report(store)}")
 
 

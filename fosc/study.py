@@ -283,7 +283,7 @@ def run_case(spec: CaseSpec, mode: str, alpha0_deg: float, study_dir: Path | str
         mesh = build_case_mesh(spec, study, progress=log)
     job = make_job(spec, study, mesh, threads)
     if force:  # a fresh run: the old checkpoint must not be resumed
-        for stale in ("checkpoint.bin",):
+        for stale in ("checkpoint.bin", "motion/fosc-inputs.sha256"):  # bundled, OpenFOAM
             (job.case_dir / stale).unlink(missing_ok=True)
     job.case_dir.mkdir(parents=True, exist_ok=True)
     started = _utc_now()

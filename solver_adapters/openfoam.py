@@ -15,6 +15,7 @@ in fosc's convention (docs/design.md).
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
@@ -30,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from fosc.errors import FoscError, SolverError
 from fosc.motion import rotation
 
-from .base import CaseJob, Progress, RawHistory, SolverAdapter, render_template, stream_subprocess
+from .base import CaseJob, Progress, RawHistory, SolverAdapter, render_template, stream_subprocess, write_atomic
 
 #: universal gas constant as OpenFOAM v1912 uses it (J/(kmol K)): molWeight = RR / R_gas
 OPENFOAM_RR = 8314.47
@@ -59,6 +60,14 @@ class OpenFOAMSettings(BaseModel):
     #: (the ANF: negative T after ~40 explicit steps with vanLeer); upwind reconstruction survives
     #: it, but on the ANF the switch to second order still failed after 1 L/V (docs/openfoam.md).
     #: Off by default: the plate verification ran without it.
+    #: "bundled": the steady state comes from the bundled solver on the same mesh (its solution
+    #: mapped cell by cell), then rhoCentralFoam continues it for init_chord_transits L/V so the
+    #: oscillation starts from OpenFOAM's own discrete steady state. For bodies with a blunt base
+    #: (the ANF), where OpenFOAM's impulsive start fails (docs/openfoam.md).
+    init_source: Literal["openfoam", "bundled"] = "openfoam"
+    #: time directories of the motion stage every this many time levels (the last two are kept):
+    #: an interrupted run resumes from the newest one when its inputs are unchanged
+    checkpoint_levels: int = Field(20, ge=1)
     init_first_order_transits: float = Field(
         0.0, ge=0, description="rhoCentral: first part of the steady start with first-order (upwind) "
         "reconstruction, in L/V; the rest of init_chord_transits is second order (0 = off)")
@@ -73,6 +82,15 @@ class OpenFOAMSettings(BaseModel):
     # rhoCentralDyMFoam
     max_co: float = Field(0.4, gt=0, le=1, description="rhoCentral: Courant number of the explicit steps")
     flux_scheme: Literal["Kurganov", "Tadmor"] = "Kurganov"
+    #: rhoCentral cell gradients behind the limited reconstruction: "cell_limited" (cellLimited Gauss
+    #: linear 1) keeps the reconstructed face values within the neighbours' range; on the ANF's
+    #: tetrahedra at the fin tips plain Gauss linear drove T negative within 50 steps even from the
+    #: bundled steady state (docs/openfoam.md). The plate verification ran with "linear".
+    gradient: Literal["linear", "cell_limited"] = "linear"
+    #: rhoCentral TVD limiter of the reconstruction (rho, T; U with its V variant). Minmod, with the
+    #: Tadmor flux and cell_limited gradients, held T above 90 K in the ANF's base corners where
+    #: vanLeer/Kurganov expanded to negative T (docs/openfoam.md).
+    limiter: Literal["vanLeer", "Minmod", "vanAlbada"] = "vanLeer"
     # MPI
     np: int | None = Field(None, ge=1, description="MPI processes (default: the job's processes)")
     decompose_method: Literal["simple", "hierarchical"] = "hierarchical"
@@ -203,6 +221,37 @@ def read_foam_table(path: Path) -> np.ndarray:
         return np.zeros((0, 0))
     width = min(len(r) for r in rows)
     return np.array([r[:width] for r in rows])
+
+
+_INTERNAL = re.compile(r"internalField\s+(uniform\s+[^;]*|nonuniform\s+List<(scalar|vector)>\s*(\d+)\s*\((.*?)\)\s*);",
+                       re.S)
+
+
+def read_internal_field(path: Path) -> np.ndarray:
+    """The nonuniform internalField of an ASCII volScalarField / volVectorField: (n,) or (n, 3)."""
+    m = _INTERNAL.search(path.read_text())
+    if not m or not m.group(3):
+        raise FoscError(f"{path}: no nonuniform ASCII internalField", "write the field with writeFormat ascii")
+    vals = np.array(m.group(4).replace("(", " ").replace(")", " ").split(), dtype=float)
+    n = int(m.group(3))
+    return vals.reshape(n, 3) if m.group(2) == "vector" else vals.reshape(n)
+
+
+def write_internal_field(path: Path, values: np.ndarray) -> None:
+    """Replace the internalField of a rendered field file by the given cell values (atomically)."""
+    values = np.asarray(values, float)
+    if values.ndim == 2:
+        body = "\n".join(f"({a:.12g} {b:.12g} {c:.12g})" for a, b, c in values)
+        kind = "vector"
+    else:
+        body = "\n".join(f"{v:.12g}" for v in values)
+        kind = "scalar"
+    text = path.read_text()
+    field = f"internalField   nonuniform List<{kind}>\n{len(values)}\n(\n{body}\n)\n;"
+    new, count = _INTERNAL.subn(lambda _m: field, text, count=1)
+    if count != 1:
+        raise FoscError(f"{path}: no internalField entry to replace", "this is a bug in the adapter's templates")
+    write_atomic(path, new)
 
 
 def read_forces(case: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -420,13 +469,17 @@ class OpenFOAMAdapter(SolverAdapter):
                            n_outer=1)
         else:
             end, dt = float(job.times[-1]), job.dt
+            # checkpoints every checkpoint_levels levels, the newest two kept: launch() resumes
+            # from the latest time (startFrom latestTime is the start itself while only 0/ exists)
+            every = min(s.checkpoint_levels, len(job.times) - 1)
+            ctx.update(start_from="latestTime", purge_write=2, moving=True)
             if central:
                 ctx.update(application="rhoCentralDyMFoam", end_time=end, delta_t=min(dt, 1e-3 * L / V),
                            adjust_time_step=True, max_delta_t=dt, write_control="adjustableRunTime",
-                           write_interval=end, moving=True)
+                           write_interval=every * dt)
             else:
                 ctx.update(application="rhoPimpleFoam", end_time=end, delta_t=dt, max_delta_t=dt,
-                           write_interval=len(job.times) - 1, moving=True, n_outer=s.n_outer_correctors)
+                           write_interval=every, n_outer=s.n_outer_correctors)
         return ctx
 
     def motion_rows(self, job: CaseJob) -> list[dict[str, float]]:
@@ -495,11 +548,13 @@ class OpenFOAMAdapter(SolverAdapter):
             if d.exists():
                 shutil.rmtree(d)
 
-    def _solve(self, job: CaseJob, case: Path, application: str, parser: _LogParser) -> None:
+    def _solve(self, job: CaseJob, case: Path, application: str, parser: _LogParser,
+               decompose: bool = True) -> None:
         n = self.n_procs(job)
         log = job.case_dir / f"{case.name}.log"
         if n > 1:
-            _run(["decomposePar", "-force"], case, log)
+            if decompose:
+                _run(["decomposePar", "-force"], case, log)
             mpirun = ["mpirun", "--oversubscribe", "-np", str(n)]
             if hasattr(os, "geteuid") and os.geteuid() == 0:
                 mpirun.insert(1, "--allow-run-as-root")
@@ -510,15 +565,132 @@ class OpenFOAMAdapter(SolverAdapter):
         if rc != 0:
             raise _Failed(rc, _tail(log))
 
+    # ---- resume -------------------------------------------------------------------------------
+    def _inputs_stamp(self, job: CaseJob, motion: Path) -> str:
+        """Hash of everything the motion stage's result depends on (its case files and the settings)."""
+        h = hashlib.sha256(self.settings(job).model_dump_json().encode())
+        files = [motion / "system" / f for f in ("controlDict", "fvSchemes", "fvSolution", "decomposeParDict")]
+        files += [motion / "constant" / f for f in ("thermophysicalProperties", "dynamicMeshDict", "motion6DoF.dat")]
+        files += [motion / "constant" / "polyMesh" / f for f in ("points", "faces", "owner", "neighbour", "boundary")]
+        for f in files:
+            h.update(f.name.encode())
+            if f.exists():
+                h.update(f.read_bytes())
+        return h.hexdigest()
+
+    def _checkpoint(self, job: CaseJob, motion: Path) -> float | None:
+        """Latest complete checkpoint time of the motion stage (t > 0), or None; drops incomplete ones."""
+        n = self.n_procs(job)
+        roots = [motion / f"processor{i}" for i in range(n)] if n > 1 else [motion]
+        if n > 1 and len(list(motion.glob("processor*"))) != n:
+            return None
+
+        def complete(d: Path) -> bool:
+            need = [d / f for f in FIELDS]
+            if (d / "polyMesh").exists():
+                need.append(d / "polyMesh" / "points")
+            return all(f.exists() and f.stat().st_size > 0 for f in need)
+
+        times = sorted({t for r in roots for t, _ in _time_dirs(r) if t > 0}, reverse=True)
+        for t in times:
+            dirs = [d for r in roots for tt, d in _time_dirs(r) if tt == t]
+            if len(dirs) == len(roots) and all(complete(d) for d in dirs):
+                return t
+            for d in dirs:  # written when the run was killed: latestTime must not pick it
+                shutil.rmtree(d)
+        return None
+
+    def _resumable(self, job: CaseJob, motion: Path) -> float | None:
+        stamp = motion / "fosc-inputs.sha256"
+        if not stamp.exists() or stamp.read_text().strip() != self._inputs_stamp(job, motion):
+            return None
+        return self._checkpoint(job, motion)
+
+    # ---- steady start from the bundled solver ---------------------------------------------------
+    def _bundled_start(self, job: CaseJob, init: Path, progress: Progress | None) -> None:
+        """Steady state of the bundled solver on the same mesh, written as init/0/{p,U,T}."""
+        from dataclasses import replace
+
+        from fosc.verification import cell_centroids, read_solution
+
+        from .bundled import BundledAdapter
+
+        bundled = BundledAdapter()
+        # the same boundary conditions: the spec's, or the patch names (checked by patch_kinds)
+        bcs = {n: job.boundary_conditions.get(n, n) for n in self._patches(job)}
+        bjob = replace(job, name=f"{job.name}-bundled-start", mode="steady", case_dir=job.case_dir / "bundled-start",
+                       times=np.zeros(0), solver_settings={}, processes=1, boundary_conditions=bcs)
+        bundled.run(bjob, progress)
+        sol = read_solution(bjob.case_dir)
+        centres = cell_centroids(Path(job.mesh.su2))
+        _run(["postProcess", "-func", "writeCellCentres", "-time", "0"], init, job.case_dir / "init.log")
+        foam_centres = read_internal_field(init / "0" / "C")
+        for f in init.joinpath("0").glob("C*"):
+            f.unlink()
+        if len(foam_centres) != len(sol):
+            raise FoscError(f"case {job.name}: the OpenFOAM mesh has {len(foam_centres)} cells, the bundled "
+                            f"solution {len(sol)}", "both must come from the same fosc mesh; re-run `fosc mesh`")
+        from scipy.spatial import cKDTree
+
+        dist, idx = cKDTree(centres).query(foam_centres)
+        if dist.max() > 1e-6 * job.reference_length or len(np.unique(idx)) != len(idx):
+            raise FoscError(f"case {job.name}: OpenFOAM cells do not match the bundled mesh's cells "
+                            f"(largest centre distance {dist.max():.3g} m)",
+                            "both must come from the same fosc mesh; re-run `fosc mesh`")
+        rho, vel, p = sol[idx, 0], sol[idx, 1:4], sol[idx, 4]
+        write_internal_field(init / "0" / "p", p)
+        write_internal_field(init / "0" / "T", p / (rho * job.flow.gas_constant))
+        write_internal_field(init / "0" / "U", vel)
+
     def launch(self, job: CaseJob, progress: Progress | None = None) -> RawHistory:
         version = self.check_available()
         s = self.settings(job)
         root = job.case_dir
         init, motion = root / "init", root / "motion"
+        resume_from = self._resumable(job, motion) if job.unsteady else None
+        if resume_from is None:
+            raw = self._steady_start(job, s, version, progress)
+            if not job.unsteady:
+                return raw
+            last_t, last = _time_dirs(init)[-1]
+            if last_t <= 0:
+                raise SolverError(f"case {job.name}: the steady start wrote no solution in {init}",
+                                  "this is a bug in the adapter's controlDict; please report it", exit_code=3)
+            self._clean(motion)
+            for f in FIELDS:
+                shutil.copy2(last / f, motion / "0" / f)
+            write_atomic(motion / "fosc-inputs.sha256", self._inputs_stamp(job, motion) + "\n")
+        else:
+            with open(root / "motion.log", "a") as log:
+                log.write(f"fosc: resuming the motion stage from its checkpoint at t = {resume_from:.9g} s\n")
+        # --- stage 2: the forced oscillation, from the steady state (or the newest checkpoint)
+        dt = job.dt
+        total = len(job.times) - 1
+        p_mot = _LogParser(total, lambda t: int(round(t / dt)), progress)
+        try:
+            self._solve(job, motion, self.context(job, "motion", {})["application"], p_mot,
+                        decompose=resume_from is None)
+        except _Failed as exc:
+            raw = self._history(job, motion, p_mot.finish(), version, False, message=exc.message)
+            raise SolverError(f"case {job.name}: OpenFOAM run failed: {exc.message}",
+                              f"see {root / 'motion.log'}; the history so far was kept, and a new `fosc run` "
+                              "resumes from the last checkpoint if the inputs are unchanged", exit_code=3
+                              ).with_history(raw) from None
+        raw = self._history(job, motion, p_mot.finish(), version, True)
+        t = raw.data["time"].to_numpy()
+        if len(t) == 0 or t[-1] < job.times[-1] - 1e-6 * job.dt:
+            raw.complete, raw.message = False, "the run stopped before the last time level"
+        return raw
+
+    def _steady_start(self, job: CaseJob, s: OpenFOAMSettings, version: str,
+                      progress: Progress | None) -> RawHistory:
+        """Stage 1: the steady state in init/ (reconstructed); its history (the result of mode steady)."""
+        root, init = job.case_dir, job.case_dir / "init"
         n = self.n_procs(job)
         init_ctx = self.context(job, "init", {})
-        # --- stage 1: steady state
         self._clean(init)
+        if s.init_source == "bundled":
+            self._bundled_start(job, init, progress if not job.unsteady else None)
         total_init = s.init_iterations if s.solver == "rhoPimpleFoam" else 0
         counter = {"i": 0}
 
@@ -543,36 +715,13 @@ class OpenFOAMAdapter(SolverAdapter):
         except _Failed as exc:
             raw = self._history(job, init, p_init.finish(), version, False, steady=True, message=exc.message)
             raise SolverError(f"case {job.name}: steady start of OpenFOAM failed: {exc.message}",
-                              f"see {root / 'init.log'}; lower init_max_co or raise init_iterations",
+                              f"see {root / 'init.log'}; lower init_max_co or raise init_iterations, or start "
+                              "from the bundled solver (init_source = \"bundled\")",
                               exit_code=3).with_history(raw) from None
         if n > 1:
             _run(["reconstructPar", "-latestTime", "-fields", "(" + " ".join(FIELDS) + ")"], init,
                  root / "init.log")
-        if not job.unsteady:
-            return self._history(job, init, p_init.finish(), version, True, steady=True)
-        # --- stage 2: the forced oscillation, from the steady state
-        last_t, last = _time_dirs(init)[-1]
-        if last_t <= 0:
-            raise SolverError(f"case {job.name}: the steady start wrote no solution in {init}",
-                              "this is a bug in the adapter's controlDict; please report it", exit_code=3)
-        self._clean(motion)
-        for f in FIELDS:
-            shutil.copy2(last / f, motion / "0" / f)
-        dt = job.dt
-        total = len(job.times) - 1
-        p_mot = _LogParser(total, lambda t: int(round(t / dt)), progress)
-        try:
-            self._solve(job, motion, self.context(job, "motion", {})["application"], p_mot)
-        except _Failed as exc:
-            raw = self._history(job, motion, p_mot.finish(), version, False, message=exc.message)
-            raise SolverError(f"case {job.name}: OpenFOAM run failed: {exc.message}",
-                              f"see {root / 'motion.log'}; the history so far was kept", exit_code=3
-                              ).with_history(raw) from None
-        raw = self._history(job, motion, p_mot.finish(), version, True)
-        t = raw.data["time"].to_numpy()
-        if len(t) == 0 or t[-1] < job.times[-1] - 1e-6 * job.dt:
-            raw.complete, raw.message = False, "the run stopped before the last time level"
-        return raw
+        return self._history(job, init, p_init.finish(), version, True, steady=True)
 
     def _history(self, job: CaseJob, case: Path, log_rows: pd.DataFrame, version: str, complete: bool,
                  steady: bool = False, message: str = "") -> RawHistory:
@@ -600,12 +749,11 @@ class OpenFOAMAdapter(SolverAdapter):
                 data = pd.DataFrame({"time": levels})
                 for c in ("CA", "CY", "CN", "Cl", "Cm", "Cn"):
                     data[c] = _window_mean(coeffs["time"].to_numpy(), coeffs[c].to_numpy(), levels, job.dt)
-                lr = log_rows.set_index("time") if len(log_rows) else None
-                data["inner_iters"] = 1
+                # explicit sub-steps in each level, from the force rows (one per sub-step; the log
+                # of a resumed run lacks the part before the checkpoint)
+                counts = np.searchsorted(t, levels + 1e-9 * job.dt, side="right")
+                data["inner_iters"] = np.diff(np.concatenate([[0], counts]))
                 data["res_final"] = np.nan
-                if lr is not None and len(lr):
-                    counts = np.searchsorted(log_rows["time"].to_numpy(), levels, side="right")
-                    data["inner_iters"] = np.diff(np.concatenate([[0], counts]))
             else:
                 data = coeffs
                 if len(log_rows):

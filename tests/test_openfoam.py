@@ -395,3 +395,107 @@ def test_openfoam_plate_steady_and_pitch(tmp_path):
     cn_alpha = np.polyfit(alpha, d.CN.to_numpy(), 1)[0]
     assert cn_alpha == pytest.approx(4 / BETA, rel=0.15), cn_alpha
     assert np.all(np.sign(d.Cm.iloc[1:]) == -1)  # nose-down moment as alpha grows (pivot ahead of centre)
+
+
+# --- bundled steady start, checkpoints, resume ----------------------------------------------------
+def test_internal_field_round_trip(tmp_path):
+    """A nonuniform internalField written into a rendered field file reads back unchanged."""
+    from solver_adapters.openfoam import read_internal_field, write_internal_field
+
+    job = make_job(tmp_path, fake_mesh())
+    case = render(tmp_path, job, "init")
+    rng = np.random.default_rng(4)
+    p, U = rng.uniform(1e3, 1e4, 50), rng.normal(size=(50, 3)) * 300
+    write_internal_field(case / "0/p", p)
+    write_internal_field(case / "0/U", U)
+    assert np.allclose(read_internal_field(case / "0/p"), p, rtol=1e-11, atol=0)
+    assert np.allclose(read_internal_field(case / "0/U"), U, rtol=1e-11, atol=1e-9)
+    d = parse_foam((case / "0/U").read_text())
+    assert set(d["boundaryField"]) == set(PATCHES)  # the patches are untouched
+
+
+def test_gradient_setting(tmp_path):
+    job = make_job(tmp_path, fake_mesh(), settings={"gradient": "cell_limited"})
+    fvs = parse_foam((render(tmp_path, job, "motion") / "system/fvSchemes").read_text())
+    assert fvs["gradSchemes"]["default"] == ["cellLimited", "Gauss", "linear", "1"]
+    job = make_job(tmp_path, fake_mesh())
+    fvs = parse_foam((render(tmp_path, job, "motion") / "system/fvSchemes").read_text())
+    assert fvs["gradSchemes"]["default"] == ["Gauss", "linear"]
+
+
+def test_motion_checkpoints_in_control_dict(tmp_path):
+    job = make_job(tmp_path, fake_mesh(), cycles=1, spc=40, settings={"checkpoint_levels": 5})
+    d = parse_foam((render(tmp_path, job, "motion") / "system/controlDict").read_text())
+    assert d["startFrom"] == ["latestTime"] and num(d["purgeWrite"]) == 2
+    assert num(d["writeInterval"]) == pytest.approx(5 * job.dt, rel=1e-12)
+
+
+def _fake_time_dir(root: Path, t: float, fields=("p", "U", "T")) -> Path:
+    d = root / f"{t:.12g}"
+    d.mkdir(parents=True)
+    for f in fields:
+        (d / f).write_text("x")
+    return d
+
+
+def test_checkpoint_choice_and_stamp(tmp_path):
+    """The newest complete checkpoint is chosen, an incomplete newer one dropped; a changed input
+    (here a setting) makes the run start afresh."""
+    ad = OpenFOAMAdapter()
+    job = make_job(tmp_path, fake_mesh(), cycles=1, spc=40)
+    motion = render(tmp_path, job, "motion")
+    _fake_time_dir(motion, 0.001)
+    partial = _fake_time_dir(motion, 0.002, fields=("p", "U"))  # killed while writing
+    assert ad._resumable(job, motion) is None  # no stamp: never started by this adapter
+    (motion / "fosc-inputs.sha256").write_text(ad._inputs_stamp(job, motion))
+    assert ad._resumable(job, motion) == pytest.approx(0.001)
+    assert not partial.exists()
+    other = make_job(tmp_path, fake_mesh(), cycles=1, spc=40, settings={"max_co": 0.3})
+    render(tmp_path, other, "motion")
+    assert ad._resumable(other, motion) is None
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(400)
+def test_openfoam_bundled_start_and_resume(tmp_path):
+    """issue 4: steady state from the bundled solver, then pitching; interrupted after 5 of 6 levels
+    and launched again, the run resumes from the checkpoint at level 4 and completes."""
+    require_openfoam()
+    from fosc.verification import read_solution
+    from solver_adapters.openfoam import read_internal_field
+
+    mesh = tiny_plate_mesh(tmp_path)
+    ad = OpenFOAMAdapter()
+    job = make_job(tmp_path / "pitch", mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1,
+                   spc=24, span=mesh.span, settings={"init_source": "bundled", "init_chord_transits": 0.5,
+                                                     "checkpoint_levels": 2})
+    job.times = job.times[:7]
+    seen = []
+
+    def interrupt(i, n, r):
+        seen.append(i)
+        if i >= 5:
+            raise KeyboardInterrupt
+
+    ad.prepare(job)
+    with pytest.raises(KeyboardInterrupt):
+        ad.launch(job, progress=interrupt)
+    # the steady start came from the bundled solver: its mapped pressure is OpenFOAM's initial field
+    sol = read_solution(job.case_dir / "bundled-start")
+    p0 = read_internal_field(job.case_dir / "init" / "0" / "p")
+    assert len(p0) == len(sol) and np.allclose(np.sort(p0), np.sort(sol[:, 4]), rtol=1e-10)
+    assert p0.max() > 1.01 * p0.min()  # a real flow field, not the free stream
+    assert ad._checkpoint(job, job.case_dir / "motion") == pytest.approx(job.times[4], rel=1e-6)
+
+    ad.prepare(job)  # what `fosc run` does again: re-render (unchanged inputs), then launch
+    raw = ad.launch(job)
+    assert "resuming the motion stage" in (job.case_dir / "motion.log").read_text()
+    assert raw.complete, raw.message
+    d = raw.data
+    assert len(d) == 6 and np.allclose(d.time, job.times[1:], rtol=1e-9)
+    assert (d.inner_iters >= 1).all()
+    forces = sorted((job.case_dir / "motion" / "postProcessing" / "forces").iterdir())
+    assert len(forces) == 2 and float(forces[1].name) == pytest.approx(job.times[4], rel=1e-6)
+    alpha = job.kinematics.alpha(d.time.to_numpy())
+    cn_alpha = np.polyfit(alpha, d.CN.to_numpy(), 1)[0]
+    assert cn_alpha == pytest.approx(4 / BETA, rel=0.15), cn_alpha
