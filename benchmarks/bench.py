@@ -117,28 +117,35 @@ def compare_openfoam(store: Store, level: str = "coarse") -> None:
         log = case / "motion.log"
         resumed = log.exists() and "fosc: resuming" in log.read_text(errors="replace")
         rec.update(solver=solver, level=level, cli_wall_s=wall, resumed=resumed)
-        if resumed:  # the history's start/finish stamps cover the last segment only
-            rec.update(last_segment_wall_s=rec["wall_s"], wall_s=logged_wall(case))
+        if solver == "openfoam":
+            logged_wall, logged_cpu = logged_times(case)
+            rec.update(logged_wall_s=logged_wall, logged_cpu_s=logged_cpu)
+            if resumed:  # the history's start/finish stamps cover the last segment only
+                rec.update(last_segment_wall_s=rec["wall_s"], wall_s=logged_wall)
         store.put(key, rec)
         say(f"  damping sum {rec['damping_sum']:.2f}, Cm_alpha {rec['Cm_alpha']:.3f}, {rec['wall_s']:.0f} s")
 
 
-def logged_wall(case: Path) -> float:
-    """Wall time of an OpenFOAM case run in several segments: the last ClockTime of every solver
-    run in init.log and motion.log, plus the bundled steady start (mesh conversion not counted)."""
-    total = 0.0
+def logged_times(case: Path) -> tuple[float, float]:
+    """(wall, CPU) of an OpenFOAM case run in segments: the last ClockTime / ExecutionTime (master
+    rank) of every solver run in init.log and motion.log, plus the bundled steady start's time (mesh
+    conversion not counted). The CPU sum is what a dedicated machine would take: it leaves out the
+    time the solver was paused or descheduled by other work."""
+    wall = cpu = 0.0
     for name in ("init.log", "motion.log"):
         f = case / name
         if not f.exists():
             continue
         for segment in re.split(r"^\$ ", f.read_text(errors="replace"), flags=re.M):
-            clocks = re.findall(r"ClockTime = ([0-9.]+) s", segment)
-            total += float(clocks[-1]) if clocks else 0.0
+            clocks = re.findall(r"ExecutionTime = ([0-9.]+) s\s+ClockTime = ([0-9.]+) s", segment)
+            if clocks:
+                cpu, wall = cpu + float(clocks[-1][0]), wall + float(clocks[-1][1])
     solver_log = case / "bundled-start" / "solver.log"
     if solver_log.exists():
         m = re.search(r"steady phase: .*?, ([0-9.]+) s", solver_log.read_text())
-        total += float(m.group(1)) if m else 0.0
-    return total
+        if m:
+            wall, cpu = wall + float(m.group(1)), cpu + float(m.group(1))
+    return wall, cpu
 
 
 def write_report(store: Store) -> Path:
@@ -198,7 +205,8 @@ def write_report(store: Store) -> Path:
                   f"| bundled | {bd['damping_sum']:.2f} | {bd['Cm_alpha']:.3f} | {bd['r2']:.5f} | {bd['wall_s']:.0f} |"]
         if of:
             lines += [f"| openfoam | {of['damping_sum']:.2f} | {of['Cm_alpha']:.3f} | {of['r2']:.5f} | "
-                      f"{of['wall_s']:.0f}{' (resumed: solver clock times summed)' if of.get('resumed') else ''} |",
+                      f"{of['wall_s']:.0f}{' (resumed: solver clock times summed)' if of.get('resumed') else ''}; "
+                      f"solver CPU of the master rank {of.get('logged_cpu_s', float('nan')):.0f} |",
                       "", f"**Ratios OpenFOAM / bundled: time to answer {of['wall_s'] / bd['wall_s']:.0f}, "
                       f"damping sum {of['damping_sum'] / bd['damping_sum']:.3f}, "
                       f"Cm_alpha {of['Cm_alpha'] / bd['Cm_alpha']:.3f}.**"]

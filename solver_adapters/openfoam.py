@@ -113,8 +113,11 @@ def _which(program: str) -> str | None:
 
 
 def _env() -> dict[str, str]:
+    # yield_when_idle: ranks waiting on a halo exchange give the core up instead of spinning, which
+    # made two MPI runs side by side on 2 cores (a test beside a benchmark) ~5x slower
     env = {"WM_PROJECT_DIR": os.environ.get("WM_PROJECT_DIR", "/usr/share/openfoam"),
-           "FOAM_SIGFPE": "1", "OMPI_MCA_btl_vader_single_copy_mechanism": "none"}
+           "FOAM_SIGFPE": "1", "OMPI_MCA_btl_vader_single_copy_mechanism": "none",
+           "OMPI_MCA_mpi_yield_when_idle": "1"}
     return env
 
 

@@ -467,7 +467,7 @@ def test_openfoam_bundled_start_and_resume(tmp_path):
     mesh = tiny_plate_mesh(tmp_path)
     ad = OpenFOAMAdapter()
     job = make_job(tmp_path / "pitch", mesh, mode="pitch", alpha0_deg=0.0, amp_deg=0.5, k=0.05, cycles=1,
-                   spc=24, span=mesh.span, settings={"init_source": "bundled", "init_chord_transits": 0.5,
+                   spc=48, span=mesh.span, settings={"init_source": "bundled", "init_chord_transits": 0.5,
                                                      "checkpoint_levels": 2})
     job.times = job.times[:7]
     seen = []
