@@ -16,6 +16,8 @@ import re
 import subprocess
 from pathlib import Path
 
+import numpy as np
+
 from common import REPO, Store, fosc, say
 
 RUNS = REPO / "bench-runs"
@@ -148,6 +150,55 @@ def logged_times(case: Path) -> tuple[float, float]:
     return wall, cpu
 
 
+WINDOWS = (0.5, 0.75, 0.9, 1.0)  # fractions of the cycle from the start of the oscillation
+
+
+def _window_fits(t, theta, theta_dot, cm, period: float, scale: float) -> dict[str, dict[str, float]]:
+    """Pitching fit Cm = Cm0 + Cm_alpha theta + (Cmq + Cm_alphadot) theta_dot L/(2V) over [0, w T]."""
+    out = {}
+    for w in WINDOWS:
+        sel = t < w * period * (1 - 1e-6)  # [0, w T) as fosc.fit takes whole cycles
+        if sel.sum() < 10 or t[-1] < w * period * (1 - 1e-6) - (t[1] - t[0]):
+            continue
+        X = np.column_stack([np.ones(sel.sum()), theta[sel], theta_dot[sel] * scale])
+        beta = np.linalg.lstsq(X, cm[sel], rcond=None)[0]
+        out[f"{w:g}"] = {"Cm0": float(beta[0]), "Cm_alpha": float(beta[1]), "damping_sum": float(beta[2])}
+    return out
+
+
+def window_comparison(store: Store, level: str = "coarse") -> None:
+    """Both solvers fitted over the same part of the cycle, from the bundled history and from the
+    OpenFOAM force output as far as it has got (the OpenFOAM run may still be going or stopped)."""
+    from fosc.history import read_history
+    from fosc.solver_adapters.openfoam import OpenFOAMAdapter
+    from fosc.spec import apply_overrides, load_spec
+    from fosc.study import Study, build_case_mesh, make_job, prepare_spec
+
+    study = RUNS / f"compare-{level}"
+    h = read_history(study / "bundled" / "results" / "pitch_a0.h5")
+    period, scale = 2 * np.pi / h.attrs["omega"], h.attrs["reference_length"] / (2 * h.attrs["velocity"])
+    d = h.data
+    rec = {"bundled": _window_fits(d.time.to_numpy(), d.theta.to_numpy(), d.theta_dot.to_numpy(),
+                                   d.Cm.to_numpy(), period, scale)}
+    spec = prepare_spec(apply_overrides(load_spec(OPENFOAM_SPEC), level=level), "pitch", 0.0)
+    st = Study(study / "openfoam")
+    job = make_job(spec, st, build_case_mesh(spec, st))
+    motion = job.case_dir / "motion"
+    if (motion / "postProcessing").exists():
+        import pandas as pd
+
+        raw = OpenFOAMAdapter()._history(job, motion, pd.DataFrame(columns=["time", "inner_iters", "res_initial",
+                                                                           "res_final"]), "", False)
+        t = raw.data.time.to_numpy()
+        kin = job.kinematics
+        rec["openfoam"] = _window_fits(t, np.asarray(kin.theta(t)) * np.ones_like(t), np.asarray(kin.theta_dot(t)),
+                                       raw.data.Cm.to_numpy(), period, scale)
+        rec["openfoam_reached_cycles"] = float(t[-1] / period) if len(t) else 0.0
+        wall, cpu = logged_times(job.case_dir)
+        rec.update(openfoam_logged_wall_s=wall, openfoam_logged_cpu_s=cpu)
+    store.put(f"compare/{level}/windows", rec)
+
+
 def write_report(store: Store) -> Path:
     lines = ["# Performance of the bundled solver", "",
              "Machine: 2 cores, 24 GiB. Produced by `make bench` (benchmarks/bench.py); raw numbers in",
@@ -213,6 +264,23 @@ def write_report(store: Store) -> Path:
         else:
             lines += ["| openfoam | (not finished: `make bench` resumes it from its checkpoint) | | | |"]
         lines.append("")
+    win = store.get("compare/coarse/windows")
+    if win and win.get("openfoam"):
+        lines += ["### Both solvers fitted over the same part of the cycle", "",
+                  "Pitching fit over [0, w T] from the start of the oscillation (`bench.py --only windows`: "
+                  "the bundled history and OpenFOAM's force output as far as the run has got, "
+                  f"{win['openfoam_reached_cycles']:.3f} cycle when recorded; OpenFOAM solver time so far "
+                  f"{win['openfoam_logged_wall_s']:.0f} s wall, {win['openfoam_logged_cpu_s']:.0f} s CPU of the "
+                  "master rank, steady start included).", "",
+                  "| w (cycles) | bundled damping sum | OpenFOAM damping sum | ratio | bundled Cm_alpha | OpenFOAM Cm_alpha | ratio |",
+                  "|---|---|---|---|---|---|---|"]
+        for w, b in win["bundled"].items():
+            o = win["openfoam"].get(w)
+            if o:
+                lines.append(f"| {w} | {b['damping_sum']:.2f} | {o['damping_sum']:.2f} | "
+                             f"{o['damping_sum'] / b['damping_sum']:.3f} | {b['Cm_alpha']:.3f} | {o['Cm_alpha']:.3f} | "
+                             f"{o['Cm_alpha'] / b['Cm_alpha']:.3f} |")
+        lines.append("")
     out = REPO / "docs" / "performance.md"
     out.write_text("\n".join(lines) + "\n")
     return out
@@ -220,7 +288,7 @@ def write_report(store: Store) -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--only", choices=["throughput", "tta", "openfoam"], default=None)
+    ap.add_argument("--only", choices=["throughput", "tta", "openfoam", "windows"], default=None)
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--levels", default="coarse,medium")
     args = ap.parse_args()
@@ -234,7 +302,10 @@ def main() -> None:
             write_report(store)
     if args.only in (None, "openfoam"):
         compare_openfoam(store)
+        window_comparison(store)
         write_report(store)
+    if args.only == "windows":  # the same-window fits of both solvers, e.g. while OpenFOAM still runs
+        window_comparison(store)
     say(f"wrote {write_report(store)}")
 
 
