@@ -88,8 +88,8 @@ class RawHistory:
     message: str = ""
 
 
-def render_template(template_dir: Path, name: str, dest: Path, context: dict[str, Any]) -> Path:
-    """Render one Jinja template; an undefined variable is an error, never an empty string."""
+def render_text(template_dir: Path, name: str, context: dict[str, Any]) -> str:
+    """Render one Jinja template to a string; an undefined variable is an error, never an empty string."""
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(template_dir)),
         undefined=jinja2.StrictUndefined,
@@ -97,11 +97,15 @@ def render_template(template_dir: Path, name: str, dest: Path, context: dict[str
         autoescape=False,
     )
     try:
-        text = env.get_template(name).render(**context)
+        return env.get_template(name).render(**context)
     except jinja2.UndefinedError as exc:
         raise FoscError(f"template {template_dir.name}/{name}: {exc.message}",
                         "this is a bug in the adapter's context; please report it") from exc
-    write_atomic(dest, text)
+
+
+def render_template(template_dir: Path, name: str, dest: Path, context: dict[str, Any]) -> Path:
+    """Render one Jinja template into a file (atomically)."""
+    write_atomic(dest, render_text(template_dir, name, context))
     return dest
 
 

@@ -31,7 +31,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from fosc.errors import FoscError, SolverError
 from fosc.motion import rotation
 
-from .base import CaseJob, Progress, RawHistory, SolverAdapter, render_template, stream_subprocess, write_atomic
+from .base import (CaseJob, Progress, RawHistory, SolverAdapter, render_template, render_text, stream_subprocess,
+                   write_atomic)
 
 #: universal gas constant as OpenFOAM v1912 uses it (J/(kmol K)): molWeight = RR / R_gas
 OPENFOAM_RR = 8314.47
@@ -485,8 +486,12 @@ class OpenFOAMAdapter(SolverAdapter):
                            write_interval=every, n_outer=s.n_outer_correctors)
         return ctx
 
-    def motion_rows(self, job: CaseJob) -> list[dict[str, float]]:
-        table = job.kinematics.table(job.times)
+    def motion_rows(self, job: CaseJob, beyond_end: bool = True) -> list[dict[str, float]]:
+        """Rows of the motion table at fosc's time levels; with beyond_end one more level after the
+        last: the explicit run's final sub-step can overshoot endTime by a rounding error, and
+        tabulated6DoFMotion stops with a fatal error at any time past its table."""
+        times = np.append(job.times, job.times[-1] + job.dt) if beyond_end and len(job.times) > 1 else job.times
+        table = job.kinematics.table(times)
         return [dict(time=float(r.time), dx=float(r.dx), dy=float(r.dy), dz=float(r.dz),
                      theta_deg=math.degrees(float(r.theta))) for r in table.itertuples()]
 
@@ -573,11 +578,17 @@ class OpenFOAMAdapter(SolverAdapter):
         """Hash of everything the motion stage's result depends on (its case files and the settings)."""
         h = hashlib.sha256(self.settings(job).model_dump_json().encode())
         files = [motion / "system" / f for f in ("controlDict", "fvSchemes", "fvSolution", "decomposeParDict")]
-        files += [motion / "constant" / f for f in ("thermophysicalProperties", "dynamicMeshDict", "motion6DoF.dat")]
+        files += [motion / "constant" / f for f in ("thermophysicalProperties", "dynamicMeshDict")]
+        table = motion / "constant" / "motion6DoF.dat"
+        files += [table]
         files += [motion / "constant" / "polyMesh" / f for f in ("points", "faces", "owner", "neighbour", "boundary")]
         for f in files:
             h.update(f.name.encode())
-            if f.exists():
+            if f == table:
+                # the motion at the time levels (the row beyond the end only guards the last sub-step)
+                ctx = {**self.context(job, "motion", {}), "rows": self.motion_rows(job, beyond_end=False)}
+                h.update(render_text(self.template_dir, "constant/motion6DoF.dat.j2", ctx).encode())
+            elif f.exists():
                 h.update(f.read_bytes())
         return h.hexdigest()
 

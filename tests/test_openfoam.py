@@ -241,8 +241,9 @@ def test_motion_table_round_trip(tmp_path, mode):
     assert np.allclose(vec(dm["tabulated6DoFMotionCoeffs"]["CofG"]), job.moment_reference)
     text = (case / "constant/motion6DoF.dat").read_text()
     rows = re.findall(r"^\(([-+\deE.]+) \(\(([^)]*)\) \(([^)]*)\)\)\)$", text, flags=re.M)
-    table = job.kinematics.table(job.times)
-    assert len(rows) == len(table)
+    # the levels, and one more beyond the end (the final explicit sub-step may overshoot endTime)
+    table = job.kinematics.table(np.append(job.times, job.times[-1] + job.dt))
+    assert len(rows) == len(table) == len(job.times) + 1
     t = np.array([float(r[0]) for r in rows])
     d = np.array([[float(x) for x in r[1].split()] for r in rows])
     rot = np.array([[float(x) for x in r[2].split()] for r in rows])
