@@ -71,6 +71,16 @@ def _damping(history: Path) -> dict:
             "wall_s": wall, "r2": fit.r2}
 
 
+def _run_pitch(spec: str, level: str, solver: str, study: Path, log: Path, *extra: str) -> float | str:
+    """`fosc run` of the alpha-0 pitching case, as a user runs it: the wall time, or the error text."""
+    try:
+        return fosc("run", "--case", spec, "--mode", "pitch", "--alpha", "0", "--level", level, "--solver", solver,
+                    "--threads", "2", "--study", str(study), *extra, log=log)
+    except RuntimeError as exc:
+        say(f"failed: {exc}")
+        return str(exc)[-2000:]
+
+
 def time_to_answer(store: Store, level: str, solver: str = "bundled", settings=TTA_SETTINGS) -> None:
     for steps, cycles in settings:
         key = f"tta/{solver}/{level}/s{steps}c{cycles}"
@@ -78,13 +88,10 @@ def time_to_answer(store: Store, level: str, solver: str = "bundled", settings=T
             continue
         study = RUNS / f"tta-{solver}-{level}-s{steps}c{cycles}"
         say(f"time to answer: {solver} {level} {steps} steps/cycle x {cycles} cycles")
-        try:
-            wall = fosc("run", "--case", ANF, "--mode", "pitch", "--alpha", "0", "--level", level,
-                        "--steps-per-cycle", str(steps), "--cycles", str(cycles), "--solver", solver,
-                        "--threads", "2", "--study", str(study), log=study / "bench.log")
-        except RuntimeError as exc:
-            say(f"failed: {exc}")
-            store.put(key, {"error": str(exc)[-2000:]})
+        wall = _run_pitch(ANF, level, solver, study, study / "bench.log",
+                          "--steps-per-cycle", str(steps), "--cycles", str(cycles))
+        if isinstance(wall, str):
+            store.put(key, {"error": wall})
             continue
         rec = _damping(study / "results" / "pitch_a0.h5")
         rec.update(steps_per_cycle=steps, cycles=cycles, cli_wall_s=wall)
@@ -99,20 +106,16 @@ def compare_openfoam(store: Store, level: str = "coarse") -> None:
     """Issue 4: the same case (cases/anf-openfoam.toml: pitch, alpha 0, 200 steps x 1 cycle fitted
     whole from the steady state) with both solvers on the same mesh, one after the other.
 
-    An interrupted OpenFOAM run resumes from its checkpoint when this is run again; its wall time
-    is then that of the last segment only, and the record says `resumed`."""
+    An interrupted OpenFOAM run resumes from its checkpoint when this is run again; the record then
+    says `resumed` and its wall time is the sum of the solver clock times in the logs."""
     for solver in ("bundled", "openfoam"):
         key = f"compare/{level}/{solver}"
         if store.has(key):
             continue
         study = RUNS / f"compare-{level}"
         say(f"OpenFOAM comparison: {solver}, ANF {level}, {OPENFOAM_SPEC}")
-        try:
-            wall = fosc("run", "--case", OPENFOAM_SPEC, "--mode", "pitch", "--alpha", "0", "--level", level,
-                        "--solver", solver, "--threads", "2", "--study", str(study / solver),
-                        log=study / f"{solver}-bench.log")
-        except RuntimeError as exc:
-            say(f"failed: {exc}")
+        wall = _run_pitch(OPENFOAM_SPEC, level, solver, study / solver, study / f"{solver}-bench.log")
+        if isinstance(wall, str):  # not stored: the next run resumes the case
             continue
         rec = _damping(study / solver / "results" / "pitch_a0.h5")
         case = study / solver / "cases" / "pitch_a0"
@@ -150,7 +153,7 @@ def logged_times(case: Path) -> tuple[float, float]:
     return wall, cpu
 
 
-WINDOWS = (0.5, 0.75, 0.9, 1.0)  # fractions of the cycle from the start of the oscillation
+WINDOWS = (0.25, 0.5, 0.6, 0.75, 0.9, 1.0)  # fractions of the cycle from the start of the oscillation
 
 
 def _window_fits(t, theta, theta_dot, cm, period: float, scale: float) -> dict[str, dict[str, float]]:
