@@ -153,7 +153,7 @@ def logged_times(case: Path) -> tuple[float, float]:
     return wall, cpu
 
 
-WINDOWS = (0.25, 0.5, 0.6, 0.75, 0.9, 1.0)  # fractions of the cycle from the start of the oscillation
+WINDOWS = (0.5, 0.6, 0.75, 0.9, 1.0)  # fractions of the cycle from the start of the oscillation
 
 
 def _window_fits(t, theta, theta_dot, cm, period: float, scale: float) -> dict[str, dict[str, float]]:
@@ -165,7 +165,13 @@ def _window_fits(t, theta, theta_dot, cm, period: float, scale: float) -> dict[s
             continue
         X = np.column_stack([np.ones(sel.sum()), theta[sel], theta_dot[sel] * scale])
         beta = np.linalg.lstsq(X, cm[sel], rcond=None)[0]
-        out[f"{w:g}"] = {"Cm0": float(beta[0]), "Cm_alpha": float(beta[1]), "damping_sum": float(beta[2])}
+        # the same with a linear drift of Cm0 in time: over part of a cycle a drift (a start not
+        # quite steady) projects onto theta_dot, over whole cycles it does not
+        Xd = np.column_stack([X, t[sel] / period])
+        bd = np.linalg.lstsq(Xd, cm[sel], rcond=None)[0]
+        out[f"{w:g}"] = {"Cm0": float(beta[0]), "Cm_alpha": float(beta[1]), "damping_sum": float(beta[2]),
+                         "Cm_alpha_drift": float(bd[1]), "damping_sum_drift": float(bd[2]),
+                         "drift_per_cycle": float(bd[3])}
     return out
 
 
@@ -275,14 +281,17 @@ def write_report(store: Store) -> Path:
                   f"{win['openfoam_reached_cycles']:.3f} cycle when recorded; OpenFOAM solver time so far "
                   f"{win['openfoam_logged_wall_s']:.0f} s wall, {win['openfoam_logged_cpu_s']:.0f} s CPU of the "
                   "master rank, steady start included).", "",
-                  "| w (cycles) | bundled damping sum | OpenFOAM damping sum | ratio | bundled Cm_alpha | OpenFOAM Cm_alpha | ratio |",
-                  "|---|---|---|---|---|---|---|"]
+                  "| w (cycles) | fit | bundled damping sum | OpenFOAM damping sum | ratio | bundled Cm_alpha | OpenFOAM Cm_alpha | ratio | drift of Cm0 per cycle (bundled / OpenFOAM) |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for w, b in win["bundled"].items():
             o = win["openfoam"].get(w)
-            if o:
-                lines.append(f"| {w} | {b['damping_sum']:.2f} | {o['damping_sum']:.2f} | "
-                             f"{o['damping_sum'] / b['damping_sum']:.3f} | {b['Cm_alpha']:.3f} | {o['Cm_alpha']:.3f} | "
-                             f"{o['Cm_alpha'] / b['Cm_alpha']:.3f} |")
+            if not o:
+                continue
+            for label, sfx in (("3 terms", ""), ("+ drift", "_drift")):
+                drift = f"{b['drift_per_cycle']:+.4f} / {o['drift_per_cycle']:+.4f}" if sfx else ""
+                lines.append(f"| {w} | {label} | {b['damping_sum' + sfx]:.2f} | {o['damping_sum' + sfx]:.2f} | "
+                             f"{o['damping_sum' + sfx] / b['damping_sum' + sfx]:.3f} | {b['Cm_alpha' + sfx]:.3f} | "
+                             f"{o['Cm_alpha' + sfx]:.3f} | {o['Cm_alpha' + sfx] / b['Cm_alpha' + sfx]:.3f} | {drift} |")
         lines.append("")
     out = REPO / "docs" / "performance.md"
     out.write_text("\n".join(lines) + "\n")
