@@ -66,6 +66,17 @@ class BundledSettings(BaseModel):
     limiter_freeze: float = Field(
         1e-2, ge=0, lt=1, description="steady: freeze the limiter once the residual has dropped by this factor (0 = never)")
     limiter_freeze_iter: int = Field(0, ge=0, description="steady: freeze the limiter at this iteration (0 = never)")
+    steady_solver: Literal["lusgs", "newton"] = Field(
+        "lusgs", description="steady: LU-SGS throughout, or LU-SGS start then (limiter frozen) Newton-GMRES once the "
+        "second-order residual has dropped by newton_switch_drop or stalled (linear_solver = gmres: Newton throughout)")
+    newton_switch_drop: float = Field(
+        1e-2, ge=0, lt=1, description="steady newton: switch once the residual has dropped by this factor (0 = on a stall only)")
+    steady_stall_window: int = Field(
+        50, ge=2, description="steady newton: ... or once the residual fell by less than steady_stall_drop over this many "
+        "second-order iterations")
+    steady_stall_drop: float = Field(0.1, ge=0, lt=1, description="steady newton: see steady_stall_window (0 = no stall test)")
+    newton_cfl_start: float = Field(
+        100.0, gt=0, description="steady newton: pseudo-time CFL at the switch, growing as res_switch / res (SER) to gmres_cfl_max")
     steady_force_tol: float = Field(
         1e-5, ge=0, description="steady: stop once CN and Cm have settled: spread over the window <= tol x max(|CA|, |CN|, |Cm|) "
         "(0 = residual criterion only)")

@@ -62,6 +62,11 @@ Config synthetic_config(const std::string& mesh) {
   c.first_order_drop = 1e-2;
   c.limiter_freeze = 1e-2;
   c.limiter_freeze_iter = 0;
+  c.steady_solver = 0;
+  c.newton_switch_drop = 1e-2;
+  c.steady_stall_window = 50;
+  c.steady_stall_drop = 0.1;
+  c.newton_cfl_start = 100.0;
   c.steady_force_tol = 1e-5;
   c.steady_force_window = 20;
   c.inner_max_iter = 20;

@@ -118,6 +118,11 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"first_order_drop", real(&Config::first_order_drop)},
       {"limiter_freeze", real(&Config::limiter_freeze)},
       {"limiter_freeze_iter", integer(&Config::limiter_freeze_iter)},
+      {"steady_solver", choice(&Config::steady_solver, {{"lusgs", 0}, {"newton", 1}})},
+      {"newton_switch_drop", real(&Config::newton_switch_drop)},
+      {"steady_stall_window", integer(&Config::steady_stall_window)},
+      {"steady_stall_drop", real(&Config::steady_stall_drop)},
+      {"newton_cfl_start", real(&Config::newton_cfl_start)},
       {"inner_max_iter", integer(&Config::inner_max_iter)},
       {"inner_tol", real(&Config::inner_tol)},
       {"cfl_inner", real(&Config::cfl_inner)},
@@ -239,6 +244,12 @@ void check_config(const Config& c) {
   if (c.lusgs_sweeps < 1) throw FoscError(2, "config key 'lusgs_sweeps' must be >= 1");
   if (!(c.cfl_floor > 0)) throw FoscError(2, "config key 'cfl_floor' must be > 0");
   if (!(c.cfl_growth >= 1)) throw FoscError(2, "config key 'cfl_growth' must be >= 1");
+  if (!(c.newton_switch_drop >= 0 && c.newton_switch_drop < 1))
+    throw FoscError(2, "config key 'newton_switch_drop' must be in [0, 1) (0 = switch on a stall only)");
+  if (c.steady_stall_window < 2) throw FoscError(2, "config key 'steady_stall_window' must be >= 2");
+  if (!(c.steady_stall_drop >= 0 && c.steady_stall_drop < 1))
+    throw FoscError(2, "config key 'steady_stall_drop' must be in [0, 1) (0 = no stall test)");
+  if (!(c.newton_cfl_start > 0)) throw FoscError(2, "config key 'newton_cfl_start' must be > 0");
   if (c.limiter_freeze_iter < 0) throw FoscError(2, "config key 'limiter_freeze_iter' must be >= 0");
   if (c.limiter_freeze_inner < -1) throw FoscError(2, "config key 'limiter_freeze_inner' must be >= -1 (-1: keep the steady-phase limiter)");
   if (!(c.lusgs_omega > 0)) throw FoscError(2, "config key 'lusgs_omega' must be > 0");

@@ -21,8 +21,10 @@ class PseudoTimeUpdate {
  public:
   explicit PseudoTimeUpdate(Solver& S);
   ~PseudoTimeUpdate();
-  // steady phase: local CFL per cell; res0, res: first and current residual (SER of GMRES)
-  void steady(const double* U, const Frame& fr, int order, const std::vector<double>& cflc, double res0, double res,
+  // steady phase: local CFL per cell; res0, res: first and current residual (SER of GMRES).
+  // Returns 0: an LU-SGS update, 1: a Newton step, 2: a Newton step whose linear solve failed,
+  // replaced by LU-SGS (the steady Newton stage's SER then restarts: newton_res_switch() = res)
+  int steady(const double* U, const Frame& fr, int order, const std::vector<double>& cflc, double res0, double res,
               const double* rhs, double* dU);
   // dual-time inner iteration: a0 = BDF coefficient of U^{n+1}, dt the physical step; r0, r:
   // first and current inner residual of the step
@@ -30,13 +32,24 @@ class PseudoTimeUpdate {
              double* dU);
   // a new physical step: the Newton solver re-assembles its first-order Jacobian
   void new_step();
-  Krylov* krylov() const { return K.get(); }  // nullptr for LU-SGS (its counters go to the log)
+  // steady_solver = newton: from now on steady() takes Newton-GMRES steps (linear_solver lusgs
+  // keeps LU-SGS for the dual-time inner iterations), pseudo-time CFL = newton_cfl_start x
+  // res_switch / res per cell (SER), at most gmres_cfl_max and never below the local CFL
+  void start_steady_newton(double res_switch);
+  bool steady_newton() const { return (bool)Ks; }
+  double newton_res_switch() const { return res_switch; }
+  // end of the steady phase: the steady Newton solver's memory (J1, ILU, Krylov basis) is freed
+  void end_steady_newton();
+  // the steady phase's Newton solver (nullptr for LU-SGS; its counters go to the log)
+  Krylov* krylov() const { return Ks ? Ks.get() : K.get(); }
 
  private:
   // (D + O) dU = rhs by LU-SGS with the wall blocks prepared for the Jacobian factor hom
   void lusgs_solve(const double* rhs, double hom, double* dU);
   Solver& S;
   std::unique_ptr<Krylov> K;
+  std::unique_ptr<Krylov> Ks;  // Newton stage of the steady phase (steady_solver = newton, linear_solver = lusgs)
+  double res_switch = 0;
   std::vector<double> D;  // LU-SGS diagonal per cell
 };
 

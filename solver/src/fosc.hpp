@@ -59,6 +59,11 @@ struct Config {
   double steady_force_tol;         // forces settled: spread of CN, Cm over the window <= tol * max(|CA|,|CN|,|Cm|) (0 = off)
   int steady_force_window;         // ... over this many iterations
   int limiter_freeze_iter;         // freeze the limiter at this iteration (0 = never)
+  int steady_solver;               // 0 LU-SGS throughout, 1 LU-SGS start then Newton-GMRES (steady.cpp)
+  double newton_switch_drop;       // steady_solver newton: switch once res <= drop * res0 (second order)
+  int steady_stall_window;         // ... or once the residual stalls: over this many second-order iterations
+  double steady_stall_drop;        // ... it fell by less than this fraction (0 = no stall test)
+  double newton_cfl_start;         // steady Newton: SER pseudo-time CFL cfl_start * res_switch / res (<= gmres_cfl_max)
   // dual time
   int inner_max_iter;
   double inner_tol, cfl_inner;

@@ -63,7 +63,8 @@ void History::close() {
 }
 
 Checkpoint steady_checkpoint(const Solver& S, int it, double res0, const std::vector<double>& U,
-                             const std::vector<double>* cflc, bool second_started, double sa_res0) {
+                             const std::vector<double>* cflc, bool second_started, double sa_res0,
+                             const SteadyStage* stage) {
   Checkpoint ck;
   ck.phase = 0;
   ck.step = it;
@@ -78,6 +79,12 @@ Checkpoint steady_checkpoint(const Solver& S, int it, double res0, const std::ve
   if (S.turbulent) {
     ck.nut = S.nut;
     ck.sa_res0 = sa_res0;
+  }
+  if (stage) {
+    ck.has_stage = 1;
+    ck.newton = stage->newton ? 1 : 0;
+    ck.second_iter = stage->second_iter;
+    ck.res_switch = stage->res_switch;
   }
   return ck;
 }
@@ -120,7 +127,12 @@ void write_checkpoint(const std::string& path, int64_t ncell, const Checkpoint& 
     ok = ok && std::fwrite(&hn, 4, 1, f) == 1 && std::fwrite(ck.nut.data(), 8, ncell, f) == (size_t)ncell;
     if (ck.has_prev) ok = ok && std::fwrite(ck.nutm1.data(), 8, ncell, f) == (size_t)ncell;
     ok = ok && std::fwrite(&ck.sa_res0, 8, 1, f) == 1;  // absent in older checkpoints
+  } else if (ck.has_stage) {
+    ok = ok && std::fwrite(&hn, 4, 1, f) == 1;  // explicit "no nu_tilde" so that the stage can follow
   }
+  if (ck.has_stage)
+    ok = ok && std::fwrite(&ck.has_stage, 4, 1, f) == 1 && std::fwrite(&ck.newton, 4, 1, f) == 1 &&
+         std::fwrite(&ck.second_iter, 4, 1, f) == 1 && std::fwrite(&ck.res_switch, 8, 1, f) == 1;
   ok = (std::fclose(f) == 0) && ok;
   if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) throw FoscError(4, "cannot write checkpoint '" + path + "'");
 }
@@ -170,6 +182,13 @@ Checkpoint read_checkpoint(const std::string& path, int64_t ncell) {
         ok = std::fread(ck.nutm1.data(), 8, ncell, f) == (size_t)ncell;
       }
       if (ok && std::fread(&ck.sa_res0, 8, 1, f) != 1) ck.sa_res0 = 0;
+    }
+    // steady stage of steady_solver = newton (absent otherwise)
+    if (ok && std::fread(&ck.has_stage, 4, 1, f) == 1 && ck.has_stage == 1) {
+      ok = std::fread(&ck.newton, 4, 1, f) == 1 && std::fread(&ck.second_iter, 4, 1, f) == 1 &&
+           std::fread(&ck.res_switch, 8, 1, f) == 1;
+    } else {
+      ck.has_stage = 0;
     }
   }
   std::fclose(f);

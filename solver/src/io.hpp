@@ -41,12 +41,25 @@ struct Checkpoint {
   int32_t second = 1;       // steady phase: second order started (first-order start done)
   std::vector<double> nut, nutm1;  // model = sa: nu_tilde (steady; unsteady: level n) and level n-1
   double sa_res0 = 0;              // model = sa, steady phase: the SA residual of the first iteration (0: none kept)
+  // steady phase of steady_solver = newton (trailer absent otherwise and in older checkpoints)
+  int32_t has_stage = 0;
+  int32_t newton = 0;              // 1: the Newton-GMRES stage has started
+  int32_t second_iter = 0;         // iteration of the first second-order evaluation (stall window)
+  double res_switch = 0;           // residual at the switch to Newton (its SER reference)
+};
+
+// The steady phase's stage for the checkpoint (steady_solver = newton)
+struct SteadyStage {
+  bool newton = false;
+  int second_iter = 0;
+  double res_switch = 0;
 };
 
 // The one place a checkpoint is assembled from the solver state. Steady phase: U after iteration
 // `it`, the limiter values if frozen, the local CFL (nullptr: none) and the first-order-start flag.
 Checkpoint steady_checkpoint(const Solver& S, int it, double res0, const std::vector<double>& U,
-                             const std::vector<double>* cflc, bool second_started, double sa_res0 = 0);
+                             const std::vector<double>* cflc, bool second_started, double sa_res0 = 0,
+                             const SteadyStage* stage = nullptr);
 // Time-accurate phase: the two time levels after step `step`.
 Checkpoint unsteady_checkpoint(int step, double res_ref, const std::vector<double>& Un, const std::vector<double>& Unm1);
 

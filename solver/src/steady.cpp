@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <deque>
 #include <fstream>
 #include <sstream>
 
@@ -15,7 +16,8 @@ namespace {
 
 // A restart replays the kept rows of the steady history into the force monitor, so that it
 // stops at the same iteration as the uninterrupted run (the rows are written with 17 digits).
-void replay_history(const std::string& path, int keep_step, SteadyMonitor& mon) {
+void replay_history(const std::string& path, int keep_step, SteadyMonitor& mon, int second_iter, int stall_keep,
+                    std::deque<double>& rwin) {
   std::ifstream in(path);
   std::string line;
   if (!std::getline(in, line)) return;  // header: step,time,inner_iters,res_initial,res_final,CA,CY,CN,Cl,Cm,Cn
@@ -25,7 +27,13 @@ void replay_history(const std::string& path, int keep_step, SteadyMonitor& mon) 
     double v[11];
     int k = 0;
     while (k < 11 && std::getline(ss, cell, ',')) v[k++] = std::strtod(cell.c_str(), nullptr);
-    if (k == 11 && v[0] <= keep_step) mon.add(v[5], v[7], v[9]);
+    if (k == 11 && v[0] <= keep_step) {
+      mon.add(v[5], v[7], v[9]);
+      if (stall_keep > 0 && second_iter > 0 && v[0] >= second_iter) {
+        rwin.push_back(v[4]);
+        while ((int)rwin.size() > stall_keep) rwin.pop_front();
+      }
+    }
   }
 }
 
@@ -65,19 +73,34 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   int it = it0;
   bool converged = false, settled = false;
   double res = 0, tstart = now();
+  int newton_failed = 0;  // Newton steps replaced by LU-SGS (this run, for the log)
   SteadyMonitor mon;
   mon.tol = cfg.steady_force_tol;
   mon.window = cfg.steady_force_window;
-  if (restart) replay_history(hist_path, it0, mon);
+  // steady_solver = newton (with linear_solver = lusgs; gmres takes Newton steps throughout):
+  // LU-SGS until the second-order residual has dropped by newton_switch_drop or stalled, then
+  // the limiter frozen and Newton-GMRES. The stage goes into the checkpoint.
+  const bool newton_cfg = cfg.steady_solver == 1 && cfg.linear_solver == 0;
+  SteadyStage st;
+  const int stall_keep = cfg.steady_stall_window + 1;
+  std::deque<double> rwin;  // residuals of the last stall_keep second-order iterations (LU-SGS stage)
+  if (restart && restart->has_stage) {
+    st.newton = restart->newton != 0;
+    st.second_iter = restart->second_iter;
+    st.res_switch = restart->res_switch;
+  }
+  if (restart) replay_history(hist_path, it0, mon, newton_cfg && !st.newton ? st.second_iter : 0, stall_keep, rwin);
   if (restart && restart->frozen) {
     S.Psi = restart->Psi;
     S.limiter_frozen = true;
   }
+  if (newton_cfg && st.newton) upd.start_steady_newton(st.res_switch);
   // local CFL: follows the ramp, halved in a cell whose update had to be damped (positivity),
   // then regrows by cfl_growth per iteration
   std::vector<double> cflc(n, cfg.cfl_min);
   if (restart && restart->cflc.size() == (size_t)n) cflc = restart->cflc;
   bool second_started = cfg.first_order_iters <= 0 || (restart && restart->second);
+  if (second_started && st.second_iter == 0) st.second_iter = it0 + 1;  // no first-order start (or an older checkpoint)
   std::vector<double> sa_pt(S.turbulent ? n : 0);
   // model = sa: the SA residual (of the same evaluation as res) and its first value; converged
   // needs both res and res_sa down by steady_tol
@@ -98,6 +121,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     if (it == 1) res0 = res;
     if (ord == 1 && cfg.order == 2 && (it >= cfg.first_order_iters || res <= cfg.first_order_drop * res0)) {
       second_started = true;
+      st.second_iter = it;
       S.residual(U.data(), fr0, 2);
       res = S.norm_rho(S.Res.data());
       std::printf("iteration %d: second order from here\n", it);
@@ -110,6 +134,26 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
          (cfg.limiter_freeze_iter > 0 && it >= cfg.limiter_freeze_iter))) {
       S.limiter_frozen = true;
       std::printf("iteration %d: limiter frozen (residual %.3e of the first)\n", it, res / res0);
+    }
+    if (newton_cfg && !st.newton && second_started) {
+      rwin.push_back(res);
+      while ((int)rwin.size() > stall_keep) rwin.pop_front();
+      const bool dropped = cfg.newton_switch_drop > 0 && res <= cfg.newton_switch_drop * res0;
+      const bool stall = !dropped && residual_stalled(rwin, stall_keep, cfg.steady_stall_drop);
+      if (dropped || stall) {
+        // Newton's J v freezes the limiter at each base state anyway; a limiter that still
+        // changes between Newton steps is the chatter that stalls LU-SGS
+        if (cfg.order == 2 && cfg.limiter && !S.limiter_frozen) {
+          S.limiter_frozen = true;
+          std::printf("iteration %d: limiter frozen (residual %.3e of the first)\n", it, res / res0);
+        }
+        st.newton = true;
+        st.res_switch = res;
+        upd.start_steady_newton(res);
+        std::printf("iteration %d: Newton-GMRES from here (%s, residual %.3e of the first)\n", it,
+                    dropped ? "residual dropped by newton_switch_drop" : "residual stalled over steady_stall_window",
+                    res / res0);
+      }
     }
     if (S.turbulent) {  // from this evaluation, before the update overwrites it
       S.sa_residual();
@@ -136,7 +180,13 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
       cflc[c] = std::min(cfl, cflc[c]);
       for (int k = 0; k < 5; ++k) rhs[5 * c + k] = -S.Res[5 * c + k];
     }
-    upd.steady(U.data(), fr0, second_started ? cfg.order : 1, cflc, res0, res, rhs.data(), dU.data());
+    const int how = upd.steady(U.data(), fr0, second_started ? cfg.order : 1, cflc, res0, res, rhs.data(), dU.data());
+    if (how == 2) {
+      st.res_switch = upd.newton_res_switch();
+      ++newton_failed;
+      std::printf("iteration %d: Newton step failed (GMRES residual %.3e of its right-hand side): LU-SGS update, SER restarted\n",
+                  it, upd.krylov()->last_rel);
+    }
     int damped = S.update(U.data(), dU.data());
     if (damped > 0) std::printf("iteration %d: update damped in %d cells\n", it, damped);
     if (S.turbulent) {
@@ -151,7 +201,8 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     for (int c = 0; c < n; ++c)
       cflc[c] = S.damp[c] ? std::max(cfg.cfl_floor, 0.5 * cflc[c]) : cflc[c] * cfg.cfl_growth;
     if (it % cfg.checkpoint_every == 0 || it == cfg.steady_max_iter)
-      write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0));
+      write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0,
+                                                             newton_cfg ? &st : nullptr));
   }
   if (it > cfg.steady_max_iter) it = cfg.steady_max_iter;
   double el = now() - tstart;
@@ -167,10 +218,11 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     std::printf("steady status: %s after %d iterations (residual %.3e of the first, SA residual %.3e, force spread %.3e)\n",
                 r.status.c_str(), it, res0 > 0 ? res / res0 : 0.0, sa_drop, mon.last_spread);
   if (Krylov* K = upd.krylov()) {
-    std::printf("krylov (steady): %ld GMRES iterations in %ld solves, %ld residual evaluations in total\n", K->n_iter,
-                K->n_solves, K->n_res + (it - it0));
+    std::printf("krylov (steady): %ld GMRES iterations in %ld solves (%d replaced by LU-SGS), %ld residual evaluations in total\n",
+                K->n_iter, K->n_solves, newton_failed, K->n_res + (it - it0));
     K->n_iter = K->n_res = K->n_solves = 0;
   }
+  upd.end_steady_newton();
   hist.close();
   r.iterations = it;
   r.res0 = res0;

@@ -33,3 +33,15 @@ struct SteadyMonitor {
     return last_spread <= tol;
   }
 };
+
+// steady_solver = newton: the LU-SGS residual has stalled. rwin holds the residuals of the last
+// `keep` (= steady_stall_window + 1) second-order iterations; stalled when the lower of the last
+// two fell by less than `drop` (a fraction) from the lower of the first two. Two, not one: the
+// limiter chatter is a 2-cycle (ANF medium: 0.10726 / 0.10764 every other iteration).
+template <class Seq>
+bool residual_stalled(const Seq& rwin, int keep, double drop) {
+  if (drop <= 0 || keep < 2 || (int)rwin.size() < keep) return false;
+  const size_t n = rwin.size();
+  const double first = std::min(rwin[n - keep], rwin[n - keep + 1]), last = std::min(rwin[n - 1], rwin[n - 2]);
+  return last > (1.0 - drop) * first;
+}

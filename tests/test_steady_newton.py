@@ -1,0 +1,96 @@
+"""The steady start's Newton stage (`steady_solver = newton`): LU-SGS from the free stream, then,
+once the second-order residual has dropped by `newton_switch_drop` or stalled, the limiter frozen
+and Newton-GMRES (docs/solver.md, "Steady start: LU-SGS, then Newton-GMRES"). Thin plate, tiny
+mesh (1990 cells): a real solver run each, ~1 s."""
+from __future__ import annotations
+
+import subprocess
+
+import pandas as pd
+import pytest
+
+from conftest import real_job
+from fosc.solver_adapters import get_adapter
+from fosc.solver_adapters.bundled import solver_binary
+
+pytestmark = pytest.mark.usefixtures("solver_available")
+
+# the residual criterion alone (no force-settling stop), far below the 1e-6 default
+TO_RESIDUAL = {"steady_tol": 1e-8, "steady_max_iter": 600, "steady_force_tol": 0.0}
+
+
+def _steady(tmp_path, mesh_cache, name, **settings):
+    _, job = real_job("plate", "steady", 2.0, tmp_path / name, mesh_cache, level="tiny")
+    job.solver_settings = {**job.solver_settings, **TO_RESIDUAL, **settings}
+    raw = get_adapter("bundled").run(job)
+    return job, raw, (job.case_dir / "solver.log").read_text()
+
+
+def test_newton_stage_reaches_the_residual_criterion_in_fewer_iterations_at_the_same_steady_state(tmp_path, mesh_cache):
+    """Measured at the commit: LU-SGS 174 iterations to 1e-8, the Newton stage from iteration 92
+    (residual 9.9e-3 of the first) 99. The limiter is frozen at the same iteration on both paths
+    (the two runs are identical up to the switch), so both converge to one discrete steady state:
+    forces equal within 1e-6 relative (both residuals are below 1e-8 of the first)."""
+    _, lu, lu_log = _steady(tmp_path, mesh_cache, "lusgs", steady_solver="lusgs")
+    _, nk, nk_log = _steady(tmp_path, mesh_cache, "newton", steady_solver="newton")
+    assert lu.attrs["steady_status"] == "converged" and nk.attrs["steady_status"] == "converged"
+    assert "Newton-GMRES from here (residual dropped by newton_switch_drop" in nk_log
+    assert "Newton-GMRES" not in lu_log
+    n_lu, n_nk = int(lu.attrs["steady_iterations"]), int(nk.attrs["steady_iterations"])
+    assert n_nk < 0.7 * n_lu, (n_nk, n_lu)
+    for c in ("CN", "Cm"):
+        a, b = lu.data[c].iloc[-1], nk.data[c].iloc[-1]
+        assert abs(a - b) <= 1e-6 * abs(a), (c, a, b)
+    # the switch is where the second-order residual first fell to newton_switch_drop (1e-2) of the first
+    h = pd.read_csv(tmp_path / "newton" / "cases" / "steady_a2" / "history.csv")
+    switch = int(nk_log.split("Newton-GMRES from here")[0].rsplit("iteration ", 1)[1].split(":")[0])
+    assert h.res_final[h.step == switch].item() <= 1e-2 * h.res_final.iloc[0]
+
+
+def test_a_stalled_residual_switches_to_newton(tmp_path, mesh_cache):
+    """With the drop criterion off, the stall test alone triggers the switch; here it is made
+    strict (less than a 90 % fall over 10 iterations is a stall) so that it fires on the plate,
+    whose LU-SGS start does not chatter. Re-checked from history.csv: stalled at the switch, not
+    one iteration earlier."""
+    _, raw, log = _steady(tmp_path, mesh_cache, "stall", steady_solver="newton", newton_switch_drop=0.0,
+                          steady_stall_window=10, steady_stall_drop=0.9)
+    assert "Newton-GMRES from here (residual stalled over steady_stall_window" in log
+    assert raw.attrs["steady_status"] == "converged"
+    h = pd.read_csv(tmp_path / "stall" / "cases" / "steady_a2" / "history.csv").set_index("step").res_final
+    switch = int(log.split("Newton-GMRES from here")[0].rsplit("iteration ", 1)[1].split(":")[0])
+    second = int(log.split(": second order from here")[0].rsplit("iteration ", 1)[1])
+
+    def stalled(s):  # the rule of steady_monitor.hpp residual_stalled, window 10 (11 values)
+        return s - 10 >= second and min(h[s], h[s - 1]) > 0.1 * min(h[s - 10], h[s - 9])
+
+    assert stalled(switch) and not stalled(switch - 1)
+
+
+def test_restart_across_the_newton_switch_is_bit_for_bit(tmp_path, mesh_cache):
+    """Killed after a checkpoint of the Newton stage (switch at 92, checkpoints every 4, kill at
+    100), restarted: the history equals the uninterrupted run's to the last bit. The run goes on
+    to its 130 iterations (steady_tol 1e-14 is out of reach), so that the kill lands long before
+    its end and the Newton steps after the restart include the round-off end game."""
+    settings = {**TO_RESIDUAL, "steady_solver": "newton", "steady_tol": 1e-14, "steady_max_iter": 130,
+                "checkpoint_every": 4}
+    adapter = get_adapter("bundled")
+    _, job = real_job("plate", "steady", 2.0, tmp_path / "a", mesh_cache, level="tiny")
+    job.solver_settings = {**job.solver_settings, **settings}
+    full = adapter.run(job).data
+    assert "Newton-GMRES from here" in (job.case_dir / "solver.log").read_text()
+
+    _, job2 = real_job("plate", "steady", 2.0, tmp_path / "b", mesh_cache, level="tiny")
+    job2.solver_settings = dict(job.solver_settings)
+    adapter.prepare(job2)
+    proc = subprocess.Popen([str(solver_binary()), "solver.cfg"], cwd=job2.case_dir, stdout=subprocess.PIPE, text=True)
+    for line in proc.stdout:
+        if line.startswith("PROGRESS") and int(line.split()[1]) >= 100:
+            proc.kill()
+            break
+    assert proc.wait() != 0
+    adapter.prepare(job2)  # unchanged inputs + checkpoint -> restart = 1
+    assert "restart = 1" in (job2.case_dir / "solver.cfg").read_text()
+    resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
+    assert "restart from checkpoint.bin: phase steady, step 96" in (job2.case_dir / "solver.log").read_text()
+    cols = ["step", "Cm", "CN", "CA", "res_final"]
+    pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
