@@ -76,7 +76,10 @@ class BundledSettings(BaseModel):
         "second-order iterations")
     steady_stall_drop: float = Field(0.1, ge=0, lt=1, description="steady newton: see steady_stall_window (0 = no stall test)")
     newton_cfl_start: float = Field(
-        100.0, gt=0, description="steady newton: pseudo-time CFL at the switch, growing as res_switch / res (SER) to gmres_cfl_max")
+        100.0, gt=0, description="steady newton: pseudo-time CFL at the switch, growing as res_switch / res (SER) ...")
+    newton_cfl_max: float = Field(
+        1000.0, gt=0, description="steady newton: ... to this (ANF coarse: 19 Newton steps to the 1e-6 residual at 1e3, "
+        "45 at 1e4; gmres_cfl_max is the dual-time Newton's)")
     steady_force_tol: float = Field(
         1e-5, ge=0, description="steady: stop once CN and Cm have settled: spread over the window <= tol x max(|CA|, |CN|, |Cm|) "
         "(0 = residual criterion only)")
@@ -137,6 +140,8 @@ class BundledSettings(BaseModel):
     def _cfl_range(self) -> "BundledSettings":
         if self.cfl_max < self.cfl_min:
             raise ValueError(f"cfl_max ({self.cfl_max}) must be >= cfl_min ({self.cfl_min})")
+        if self.newton_cfl_max < self.newton_cfl_start:
+            raise ValueError(f"newton_cfl_max ({self.newton_cfl_max}) must be >= newton_cfl_start ({self.newton_cfl_start})")
         return self
 
     def for_model(self, model: str) -> "BundledSettings":

@@ -67,6 +67,7 @@ Config synthetic_config(const std::string& mesh) {
   c.steady_stall_window = 50;
   c.steady_stall_drop = 0.1;
   c.newton_cfl_start = 100.0;
+  c.newton_cfl_max = 1000.0;
   c.steady_force_tol = 1e-5;
   c.steady_force_window = 20;
   c.inner_max_iter = 20;

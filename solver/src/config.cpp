@@ -123,6 +123,7 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"steady_stall_window", integer(&Config::steady_stall_window)},
       {"steady_stall_drop", real(&Config::steady_stall_drop)},
       {"newton_cfl_start", real(&Config::newton_cfl_start)},
+      {"newton_cfl_max", real(&Config::newton_cfl_max)},
       {"inner_max_iter", integer(&Config::inner_max_iter)},
       {"inner_tol", real(&Config::inner_tol)},
       {"cfl_inner", real(&Config::cfl_inner)},
@@ -250,6 +251,7 @@ void check_config(const Config& c) {
   if (!(c.steady_stall_drop >= 0 && c.steady_stall_drop < 1))
     throw FoscError(2, "config key 'steady_stall_drop' must be in [0, 1) (0 = no stall test)");
   if (!(c.newton_cfl_start > 0)) throw FoscError(2, "config key 'newton_cfl_start' must be > 0");
+  if (!(c.newton_cfl_max >= c.newton_cfl_start)) throw FoscError(2, "config key 'newton_cfl_max' must be >= newton_cfl_start");
   if (c.limiter_freeze_iter < 0) throw FoscError(2, "config key 'limiter_freeze_iter' must be >= 0");
   if (c.limiter_freeze_inner < -1) throw FoscError(2, "config key 'limiter_freeze_inner' must be >= -1 (-1: keep the steady-phase limiter)");
   if (!(c.lusgs_omega > 0)) throw FoscError(2, "config key 'lusgs_omega' must be > 0");

@@ -34,7 +34,7 @@ class PseudoTimeUpdate {
   void new_step();
   // steady_solver = newton: from now on steady() takes Newton-GMRES steps (linear_solver lusgs
   // keeps LU-SGS for the dual-time inner iterations), pseudo-time CFL = newton_cfl_start x
-  // res_switch / res per cell (SER), at most gmres_cfl_max and never below the local CFL
+  // res_switch / res (SER), at most newton_cfl_max, times the local CFL's cut cflc / cfl_max per cell
   void start_steady_newton(double res_switch);
   bool steady_newton() const { return (bool)Ks; }
   double newton_res_switch() const { return res_switch; }

@@ -63,7 +63,8 @@ struct Config {
   double newton_switch_drop;       // steady_solver newton: switch once res <= drop * res0 (second order)
   int steady_stall_window;         // ... or once the residual stalls: over this many second-order iterations
   double steady_stall_drop;        // ... it fell by less than this fraction (0 = no stall test)
-  double newton_cfl_start;         // steady Newton: SER pseudo-time CFL cfl_start * res_switch / res (<= gmres_cfl_max)
+  double newton_cfl_start;         // steady Newton: SER pseudo-time CFL cfl_start * res_switch / res ...
+  double newton_cfl_max;           // ... at most this (gmres_cfl_max is the dual-time Newton's)
   // dual time
   int inner_max_iter;
   double inner_tol, cfl_inner;

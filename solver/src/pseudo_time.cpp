@@ -42,7 +42,7 @@ int PseudoTimeUpdate::steady(const double* U, const Frame& fr, int order, const 
     // Newton stage after the LU-SGS start: SER from the residual at the switch, scaled per cell
     // by the local CFL's cut (cflc / cfl_max < 1 where updates were damped)
     Krylov* k = Ks.get();
-    const double cs = k->ser_cfl(S.cfg.newton_cfl_start, res_switch, res);
+    const double cs = k->ser_cfl(S.cfg.newton_cfl_start, res_switch, res, S.cfg.newton_cfl_max);
     const double icm = 1.0 / S.cfg.cfl_max;
 #pragma omp parallel for schedule(static)
     for (int c = 0; c < n; ++c) {
@@ -61,6 +61,9 @@ int PseudoTimeUpdate::steady(const double* U, const Frame& fr, int order, const 
 #pragma omp parallel for schedule(static)
     for (int c = 0; c < n; ++c) Dp[c] = hom * S.Dsum[c] + S.Dall[c] / cflc[c];
     lusgs_solve(rhs, hom, dU);
+    // the Newton step's cut too: ANF coarse alpha 45 blew up (residual 0.24 -> 4e17) in the first
+    // uncut LU-SGS replacement, the limiter frozen at a chattering state
+    k->under_relax(U, dU);
     res_switch = res;
     return 2;
   }
