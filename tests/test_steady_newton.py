@@ -4,6 +4,7 @@ and Newton-GMRES (docs/solver.md, "Steady start: LU-SGS, then Newton-GMRES"). Th
 mesh (1990 cells): a real solver run each, ~1 s."""
 from __future__ import annotations
 
+import re
 import subprocess
 
 import pandas as pd
@@ -67,8 +68,8 @@ def test_a_stalled_residual_switches_to_newton(tmp_path, mesh_cache):
 
 
 def test_restart_across_the_newton_switch_is_bit_for_bit(tmp_path, mesh_cache):
-    """Killed after a checkpoint of the Newton stage (switch at 92, checkpoints every 4, kill at
-    100), restarted: the history equals the uninterrupted run's to the last bit. The run goes on
+    """Killed after a checkpoint of the Newton stage (switch at 92, checkpoints every 4, kill on
+    the progress line of 100), restarted: the history equals the uninterrupted run's to the last bit. The run goes on
     to its 130 iterations (steady_tol 1e-14 is out of reach), so that the kill lands long before
     its end and the Newton steps after the restart include the round-off end game."""
     settings = {**TO_RESIDUAL, "steady_solver": "newton", "steady_tol": 1e-14, "steady_max_iter": 130,
@@ -77,7 +78,8 @@ def test_restart_across_the_newton_switch_is_bit_for_bit(tmp_path, mesh_cache):
     _, job = real_job("plate", "steady", 2.0, tmp_path / "a", mesh_cache, level="tiny")
     job.solver_settings = {**job.solver_settings, **settings}
     full = adapter.run(job).data
-    assert "Newton-GMRES from here" in (job.case_dir / "solver.log").read_text()
+    full_log = (job.case_dir / "solver.log").read_text()
+    assert "Newton-GMRES from here" in full_log
 
     _, job2 = real_job("plate", "steady", 2.0, tmp_path / "b", mesh_cache, level="tiny")
     job2.solver_settings = dict(job.solver_settings)
@@ -91,6 +93,10 @@ def test_restart_across_the_newton_switch_is_bit_for_bit(tmp_path, mesh_cache):
     adapter.prepare(job2)  # unchanged inputs + checkpoint -> restart = 1
     assert "restart = 1" in (job2.case_dir / "solver.cfg").read_text()
     resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
-    assert "restart from checkpoint.bin: phase steady, step 96" in (job2.case_dir / "solver.log").read_text()
+    # resumed inside the Newton stage (96, or 100 if the kill came late), not before the switch
+    log = (job2.case_dir / "solver.log").read_text()
+    step = int(re.search(r"restart from checkpoint.bin: phase steady, step (\d+)", log).group(1))
+    switch = int(re.search(r"iteration (\d+): Newton-GMRES from here", full_log).group(1))
+    assert switch < step < 130, (switch, step)
     cols = ["step", "Cm", "CN", "CA", "res_final"]
     pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
