@@ -16,6 +16,8 @@ from fosc.errors import BAD_INPUT, IO_FAILED, FoscError
 from fosc.fit import CaseFit
 from fosc.history import force_parts, now_iso, read_history
 from fosc.io import replace_atomically, write_atomic
+from fosc.lfd import FIT_TYPE
+from fosc.motion import Kinematics
 from fosc.names import OSCILLATING_MODES
 from fosc.separate import SeparationResult, separate
 
@@ -143,8 +145,32 @@ def _case_regressors(f: CaseFit, data: pd.DataFrame):
     return [("theta [deg]", np.degrees(data["theta"].to_numpy())), ("q_hat", data["q"].to_numpy() * s)]
 
 
+def _plot_lfd_loops(f: CaseFit, h, out_dir: Path) -> Path:
+    """An LFD record has no time history: its loop is the linear response to the first harmonic,
+    Cm - Cm0 = Re(Cm_hat e^{i w t}), over one period of the mode's motion (fosc.motion)."""
+    a = h.attrs
+    kin = Kinematics.for_mode(f.mode, float(a["alpha0"]), float(a["amplitude"]), float(a["omega"]),
+                              float(a["velocity"]))
+    t = np.linspace(0.0, 2 * math.pi / kin.omega, 257)
+    d = pd.DataFrame(kin.signals(t)).drop(columns="h")
+    row = h.data.iloc[-1]
+    dcm = np.real(complex(row["Cm_hat_re"], row["Cm_hat_im"]) * np.exp(1j * kin.omega * t))
+    fig, axes = _pyplot().subplots(1, 2, figsize=(9, 3.8))
+    for ax, (label, x) in zip(axes, _case_regressors(f, d)):
+        ax.plot(x, dcm, lw=1.2, color=MODE_STYLE[f.mode][0], label="LFD: first harmonic")
+        ax.set(xlabel=label, ylabel="Cm - Cm0")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle(f"{f.case}: loops of the linear (LFD) response")
+    fig.tight_layout()
+    return _save(fig, out_dir / f"{f.case}_loops.png")
+
+
 def plot_case(f: CaseFit, out_dir: Path) -> list[Path]:
     h = read_history(f.path)
+    if f.fit_type == FIT_TYPE:
+        return [_plot_lfd_loops(f, h, out_dir)]
     d = h.data.sort_values("time", kind="stable")
     out = []
     if f.mode == "steady":
@@ -257,6 +283,37 @@ def plot_derivatives(table: pd.DataFrame, out_dir: Path, ref: pd.DataFrame | Non
     return paths
 
 
+def plot_static(fits: list[CaseFit], out_dir: Path) -> Path | None:
+    """static.png: the mean normal and axial force of each case (its steady state for LFD and
+    steady cases, the mean over the fitted cycles otherwise) against alpha0, by mode."""
+    if not fits:
+        return None
+    fig, axes = _pyplot().subplots(1, 2, figsize=(11, 4.2))
+    for ax, name in zip(axes, ("CN0", "CA0")):
+        for mode, (color, marker) in MODE_STYLE.items():
+            pts = sorted((f.alpha0_deg, f.coefficients[name]) for f in fits
+                         if f.mode == mode and np.isfinite(f.coefficients.get(name, math.nan)))
+            if pts:
+                ax.plot(*zip(*pts), marker=marker, color=color, lw=0.8, label=mode)
+        ax.set(xlabel="alpha0 [deg]", ylabel=name, title=f"{name}: mean {'normal' if name == 'CN0' else 'axial'} "
+               "force against alpha0")
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=7)
+    fig.tight_layout()
+    return _save(fig, out_dir / "static.png")
+
+
+def case_note(f: CaseFit) -> str:
+    """Why a case's numbers deserve a second look (or how they were obtained), for the cases table."""
+    notes = [str(f.attrs["method_note"])] if f.attrs.get("method_note") else []
+    status = f.attrs.get("steady_status")
+    if status and status not in ("converged", "settled"):
+        notes.append(f"steady start {status}")
+    notes += [w.split(": ", 1)[-1] for w in f.warnings]
+    return "; ".join(dict.fromkeys(notes)) or "-"
+
+
 #: estimate.csv column -> the CFD table column it is drawn beside (fosc estimate, docs/estimate.md)
 ESTIMATE_BESIDE = {"Cm_alpha": "Cm_alpha_pitch", "damping_sum": "damping_sum", "Cmq": "Cmq",
                    "Cm_alphadot": "Cm_alphadot"}
@@ -330,6 +387,7 @@ def make_report(results_dir, out_dir, reference_csv=None) -> Path:
         except Exception as exc:  # a plot must not lose the whole report
             warnings.append(f"{f.case}: plot failed ({exc})")
     summary_plots = plot_derivatives(result.table, out_dir, ref)
+    static_plot = plot_static(result.fits, out_dir)
     estimate_plot = plot_estimate(result.table, results_dir / "estimate.csv", out_dir)
     if unused:
         warnings.append(f"reference columns not plotted (unknown names): {', '.join(unused)}")
@@ -342,6 +400,8 @@ def make_report(results_dir, out_dir, reference_csv=None) -> Path:
     md.append(_md_table([t for t, _ in DISPLAY] + ["modes"],
                         [table_cells(r) + [str(r["modes"])] for _, r in result.table.iterrows()]))
     md += ["", "![derivatives](derivatives.png)", "", "![Cm0](cm0.png)", ""]
+    if static_plot is not None:
+        md += [f"![static forces]({static_plot.name})", ""]
     if estimate_plot is not None:
         md += ["Component estimate (`fosc estimate`, lines) beside the CFD (markers):", "",
                f"![estimate]({estimate_plot.name})", ""]
@@ -352,11 +412,12 @@ def make_report(results_dir, out_dir, reference_csv=None) -> Path:
     for f in result.fits:
         damp = f.damping_term
         rows.append([f.case, f.mode, f"{f.alpha0_deg:g}", f"{f.coefficients.get('Cm0', math.nan):.5g}",
-                     f"{damp} = {f.coefficients[damp]:.5g} ± {f.damping_spread:.2g}" if damp else "-",
+                     (f"{damp} = {f.coefficients[damp]:.5g}"
+                      + (f" ± {f.damping_spread:.2g}" if np.isfinite(f.damping_spread) else "")) if damp else "-",
                      f"{f.r2:.6f}" if np.isfinite(f.r2) else "-", f"{f.rms:.3g}" if np.isfinite(f.rms) else "-",
-                     str(f.n_cycles), "yes" if f.converged else "no", f.source])
+                     str(f.n_cycles) if f.n_cycles else "-", f.fit_type, "yes" if f.converged else "no", case_note(f), f.source])
     md.append(_md_table(["case", "mode", "alpha [deg]", "Cm0", "damping term", "R²", "RMS", "cycles",
-                         "converged", "source"], rows))
+                         "method", "converged", "note", "source"], rows))
     md.append("")
     for case, paths in case_plots.items():
         md.append(f"### {case}")

@@ -76,3 +76,34 @@ def test_report_reference_needs_alpha(study, tmp_path):
     with pytest.raises(FoscError, match="alpha_deg"):
         make_report(study / "results", tmp_path / "report", reference_csv=bad)
     assert not (tmp_path / "report").exists()
+
+
+def test_report_draws_lfd_records_as_first_harmonic_loops(tmp_path):
+    """An LFD record has one row and no motion columns: the report draws its loops from the
+    complex amplitude over one period of the motion (no 'plot failed' warning), lists the case
+    with its method and the reason a point is suspect, and plots the static forces."""
+    from fosc import lfd
+    from fosc.motion import Kinematics
+
+    res = tmp_path / "results"
+    _, attrs = synthetic_history("pitch", 0.0, D, cycles=3, steps_per_cycle=60)
+    kin = Kinematics.for_mode("pitch", 0.0, attrs["amplitude"], attrs["omega"], attrs["velocity"])
+    r = lfd.regressor_harmonics(kin, attrs["reference_length"])
+    cm_hat = D["Cm_alpha"] * r["dalpha"] + (D["Cmq"] + D["Cm_alphadot"]) * r["q_hat"]
+    cn_hat = D["CN_alpha"] * r["dalpha"]
+    row = {"Cm0": D["Cm0"], "CN0": D["CN0"], "CA0": D["CA0"], "Cm_re": cm_hat.real, "Cm_im": cm_hat.imag,
+           "CN_re": cn_hat.real, "CN_im": cn_hat.imag, "CA_re": 0.0, "CA_im": 0.0, "linear_residual": 1e-6,
+           "gmres_iters": 10, "residual_evals": 21, "status": "solved", "steady_status": "unsteady",
+           "steady_iters": 800, "seconds": 1.0}
+    data, extra = lfd.record(row)
+    write_history(res / "pitch_a0.h5", data, {**attrs, **extra}, True, "complete")
+    summary = make_report(res, tmp_path / "report")
+    text = summary.read_text()
+    assert "plot failed" not in text
+    for name in ("pitch_a0_loops.png", "static.png"):
+        assert (tmp_path / "report" / name).stat().st_size > 10_000, name
+        assert f"]({name})" in text, name
+    case_row = next(line for line in text.splitlines() if line.startswith("| pitch_a0 |"))
+    assert "| lfd |" in case_row and "steady start unsteady" in case_row
+    assert float(derivative_table(text)["0"]["Cmq+Cm_alphadot"]) == pytest.approx(D["Cmq"] + D["Cm_alphadot"],
+                                                                                    rel=1e-9)
