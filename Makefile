@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.fosc-installed
 SOURCES := pyproject.toml CMakeLists.txt $(shell find solver -name "*.cpp" -o -name "*.hpp" -o -name CMakeLists.txt)
 
-.PHONY: setup demo test test-fast test-cpp bench validate clean
+.PHONY: setup demo test test-fast test-cpp bench validate anf-study clean
 
 setup: $(STAMP)
 
@@ -40,5 +40,9 @@ bench: setup
 validate: setup
 	$(BIN)/python benchmarks/validate.py
 
+# the 13 x 3 ANF study of the reference work (resumable; ANF_STUDY="--level coarse" etc. to vary)
+anf-study: setup
+	$(BIN)/python benchmarks/anf_study.py $(ANF_STUDY)
+
 clean:
-	rm -rf build $(VENV) study study-demo
+	rm -rf build $(VENV) study study-demo study-anf-*

@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 from fosc.adapter import Progress
 from fosc.case import (CaseOutcome, build_case_mesh, check_solver, completed_history, make_job, prepare_spec,
                        run_case, take_case_lock)
-from fosc.errors import FoscError
+from fosc.errors import FoscError, SolverError
 from fosc.layout import Study
 from fosc.motion import OSCILLATING_MODES, Kinematics
 from fosc.names import case_name
@@ -86,13 +86,24 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         job.case_dir.mkdir(parents=True, exist_ok=True)
         started = now_iso()
         write_case_json(job, steady, {"started": started, "status": "running", "method": method, "modes": list(todo)})
-        raw = adapter.run(job, progress)
+        fallback: list[tuple[str, str]] = []  # (mode, why the steady start is no base state)
+        try:
+            raw = adapter.run(job, progress)
+        except SolverError as exc:
+            write_case_json(job, steady, {"started": started, "finished": now_iso(), "method": method,
+                                          "modes": list(todo), "status": f"failed: {exc.message}"})
+            if method != "auto":
+                raise
+            # auto: a steady start that fails is no base state to linearise about; the time domain
+            # (its own start, with the motion's row-0 grid velocities) may still run: say why
+            fallback = [(m, f"failed ({exc.message})") for m in todo]
+            todo = []
+            raw = None
         finished = now_iso()
-        if raw.lfd is None:
+        if raw is not None and raw.lfd is None:
             raise FoscError(f"case {job.name}: the solver returned no LFD result", f"see {job.case_dir / 'solver.log'}",
                             exit_code=3)
-        result = raw.lfd.set_index("mode")
-        fallback = []
+        result = raw.lfd.set_index("mode") if raw is not None else None
         for m in todo:
             row = result.loc[m]
             if row["status"] == "skipped":
@@ -107,8 +118,9 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
             outcomes.append(CaseOutcome(mjob.name, m, alpha, "done", path,
                                         f"lfd: linear solve {row['status']} in {int(row['gmres_iters'])} GMRES iterations "
                                         f"(steady start {row['steady_status']})", n_rows=1))
-        write_case_json(job, steady, {"started": started, "finished": finished, "status": "complete",
-                                      "method": method, "modes": list(todo)})
+        if raw is not None:
+            write_case_json(job, steady, {"started": started, "finished": finished, "status": "complete",
+                                          "method": method, "modes": list(todo)})
     finally:
         lock.release()
     for m, steady_status in fallback:
@@ -116,8 +128,13 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         if log is not None:
             log(f"{case_name(m, alpha)}: {note}")
         td = apply_overrides(specs[m], method="time_domain")
-        out = run_case(td, m, alpha, study.root, progress=progress, force=force, threads=threads, mesh=mesh,
-                       log=log, method_note=note)
-        out.message = f"{note}; {out.message}"
+        try:
+            out = run_case(td, m, alpha, study.root, progress=progress, force=force, threads=threads, mesh=mesh,
+                           log=log, method_note=note)
+        except SolverError as exc:  # this mode failed; the angle's other modes are still tried
+            name = case_name(m, alpha)
+            out = CaseOutcome(name, m, alpha, "failed", study.history_path(name), f"{note}; {exc.message}", exc)
+        else:
+            out.message = f"{note}; {out.message}"
         outcomes.append(out)
     return outcomes

@@ -253,3 +253,24 @@ def test_auto_method_uses_lfd_where_the_steady_start_converges_else_the_time_dom
     assert o.status == "done" and "time domain" in o.message
     attrs = read_history(o.history).attrs
     assert attrs["method"] == "time_domain" and "unsteady" in attrs["method_note"]
+
+
+@pytest.mark.slow
+def test_auto_method_falls_back_to_the_time_domain_when_the_steady_start_fails(tmp_path, mesh_cache):
+    """`--method auto` with a steady start that diverges (plate tiny, LU-SGS under-relaxed to omega
+    0.2, which is unstable): the LFD case directory says failed, and each mode is still tried in
+    the time domain, the reason in its outcome (here that diverges too: both modes failed)."""
+    import json
+
+    from conftest import spec_with_settings
+    from fosc.spec import apply_overrides
+    from fosc.sweep import run_sweep
+
+    spec = apply_overrides(spec_with_settings("plate", lusgs_omega=0.2),
+                           method="auto", level="tiny", cycles=2, steps_per_cycle=8)
+    res = run_sweep(spec, [0.0], ["pitch", "flap"], study_dir=tmp_path)
+    assert [o.status for o in res.outcomes] == ["failed", "failed"]
+    lfd_status = json.loads((tmp_path / "cases" / "lfd_a0" / "case.json").read_text())["status"]
+    assert lfd_status.startswith("failed: ") and "diverged" in lfd_status
+    for o in res.outcomes:  # both modes tried: the first failure does not drop the second
+        assert "auto: steady start failed" in o.message and "diverged in the steady phase" in o.message

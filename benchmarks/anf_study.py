@@ -1,0 +1,108 @@
+"""The ANF study as the reference work runs it (`make anf-study`): 13 angles x 3 modes with
+`fosc sweep --method auto`, then `fosc report`, copied to docs/anf-study/ with the command, the
+commit, the machine's load and the wall time.
+
+The study directory keeps every finished case, so an interrupted study resumes (the sweep skips
+what is done); the wall time reported is the sum of the cases' own run times (history attributes
+`started` .. `finished`, the LFD cases of one angle share one solver run) plus, separately, the
+wall time of each invocation of this script (runs.json in the study, copied beside the report).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from common import REPO, FOSC, Store, describe_provenance, say, start_record
+
+from fosc.history import read_history
+from fosc.io import write_atomic
+
+#: the reference work's angles (../shared/reference/method.md, issue "The derivative in seconds")
+ALPHAS = "0,5,10,15,20,25,30,35,45,55,65,75,85"
+MODES = "pitch,plunge,flap"
+
+
+def _case_seconds(results: Path) -> tuple[float, list[list[str]]]:
+    """Sum of the run times of the cases (an LFD angle counted once) and one row per case."""
+    total, seen_lfd, rows = 0.0, set(), []
+    for p in sorted(results.glob("*_a*.h5")):
+        try:
+            h = read_history(p)
+        except Exception:  # derivatives.h5 or a damaged file: fosc separate names those
+            continue
+        a = h.attrs
+        t0, t1 = (dt.datetime.fromisoformat(str(a[k]).replace("Z", "+00:00")) for k in ("started", "finished"))
+        secs = (t1 - t0).total_seconds()
+        key = a.get("lfd_case")
+        if a.get("method") != "lfd" or key not in seen_lfd:
+            total += secs
+            seen_lfd.add(key)
+        rows.append([h.name, str(a.get("method", "")), str(a.get("steady_status", "")), f"{secs:.0f}",
+                     str(a.get("method_note", "")) or "-"])
+    return total, rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--level", default="medium")
+    ap.add_argument("--alphas", default=ALPHAS)
+    ap.add_argument("--modes", default=MODES)
+    ap.add_argument("--method", default="auto")
+    ap.add_argument("--threads", default="2")
+    ap.add_argument("--study", type=Path, default=None, help="study directory (default: study-anf-<level>)")
+    ap.add_argument("--out", type=Path, default=REPO / "docs" / "anf-study")
+    args = ap.parse_args(argv)
+    study = (args.study or REPO / f"study-anf-{args.level}").resolve()
+    sweep = ["sweep", "--case", "anf", "--level", args.level, "--alphas", args.alphas, "--modes", args.modes,
+             "--method", args.method, "--threads", args.threads, "--study", str(study)]
+    started = start_record()
+    say(f"fosc {' '.join(sweep)}")
+    t0 = time.perf_counter()
+    # the sweep's own progress and table go to the terminal; a failed case does not stop the report
+    rc = subprocess.run(FOSC + sweep, cwd=REPO).returncode
+    wall = time.perf_counter() - t0
+    rep = subprocess.run(FOSC + ["report", "--study", str(study)], cwd=REPO, capture_output=True, text=True)
+    if rep.returncode != 0:
+        print(rep.stderr, file=sys.stderr)
+        return rep.returncode
+    study.mkdir(parents=True, exist_ok=True)
+    store = Store(study / "runs.json")
+    runs = store.get("runs", {}).get("runs", []) if store.get("runs") else []
+    runs.append({"command": "fosc " + " ".join(sweep).replace(str(study), study.name), "sweep_exit": rc,
+                 "wall_s": round(wall, 1), "date": started["start"]["date"]})
+    store.put("runs", {"runs": runs}, started)
+    case_s, rows = _case_seconds(study / "results")
+
+    tmp = args.out.with_name(args.out.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(study / "report", tmp)
+    shutil.copy2(study / "runs.json", tmp / "runs.json")
+    lines = [f"# ANF study: {len(args.alphas.split(','))} angles x {args.modes}, {args.level} mesh, --method {args.method}",
+             "", "Made by `make anf-study` (benchmarks/anf_study.py), which runs", "",
+             "```", f"fosc {' '.join(sweep).replace(str(study), study.name)}", f"fosc report --study {study.name}", "```",
+             "", f"and copies `{study.name}/report/` here. The report itself: [summary.md](summary.md).", "",
+             f"**Wall time: {case_s / 60:.1f} min** of solver runs (the cases' own run times summed, an LFD angle "
+             f"once; the study may have been run in several invocations: runs.json).",
+             f"Invocations: " + "; ".join(f"{r['date']}: {r['wall_s'] / 60:.1f} min (sweep exit {r['sweep_exit']})"
+                                           for r in runs) + ".",
+             "", describe_provenance([store.get("runs")]), "",
+             "| case | method | steady start | run time [s] | note |", "|---|---|---|---:|---|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    write_atomic(tmp / "README.md", "\n".join(lines) + "\n")
+    old = args.out.with_name(args.out.name + ".old")
+    shutil.rmtree(old, ignore_errors=True)
+    if args.out.exists():
+        args.out.rename(old)
+    tmp.rename(args.out)
+    shutil.rmtree(old, ignore_errors=True)
+    say(f"report: {args.out / 'README.md'} ({case_s / 60:.1f} min of solver runs, sweep exit {rc})")
+    return 0 if rc == 0 else rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
