@@ -15,6 +15,7 @@ docs/validation/ are redrawn from the store alone.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +53,39 @@ def _solution(case: Path, info: dict):
     return read_surface(case), cell_centroids(Path(info["mesh"]["su2"])), read_solution(case)
 
 
+@dataclass
+class PlateRun:
+    """One steady plate run of a validation item and what every item reads from it."""
+    key: str
+    started: dict
+    flow: object  # fosc.flow.FlowState
+    wall: float
+    case: Path
+    info: dict
+    surface: object  # surface.csv as a frame
+    centres: np.ndarray
+    solution: np.ndarray
+    cf: object  # fosc.verification.plate_skin_friction
+
+
+def _plate_run(store: Store, item: str, spec: Path, level: str, label: str) -> PlateRun | None:
+    """Run item's plate at level (None if the store has it from this code): `fosc run`, then read
+    its surface, cell centres, solution and skin friction."""
+    key = f"{item}/{level}"
+    if store.has(key):
+        return None
+    from fosc.spec import load_spec
+    from fosc.verification import plate_skin_friction
+
+    flow = load_spec(spec).flow_state()
+    say(f"{label}, {level}")
+    started = start_record()
+    wall, case, info = _steady(spec, level, RUNS / f"{item.replace('_', '-')}-{level}")
+    surface, centres, sol = _solution(case, info)
+    return PlateRun(key, started, flow, wall, case, info, surface, centres, sol,
+                    plate_skin_friction(surface, flow.reynolds_per_m))
+
+
 def _run_record(info: dict, case: Path, wall: float) -> dict:
     from fosc.history import read_history
 
@@ -62,23 +96,16 @@ def _run_record(info: dict, case: Path, wall: float) -> dict:
 
 
 def flatplate_laminar(store: Store, level: str) -> None:
-    key = f"flatplate_laminar/{level}"
-    if store.has(key):
-        return
-    from fosc.spec import load_spec
-    from fosc.verification import blasius, blasius_velocity, plate_profile, plate_skin_friction
+    from fosc.verification import blasius, blasius_velocity, plate_profile
 
-    spec = CASES / "flatplate-laminar.toml"
-    flow = load_spec(spec).flow_state()
-    say(f"laminar flat plate, {level}")
-    started = start_record()
-    wall, case, info = _steady(spec, level, RUNS / f"flatplate-laminar-{level}")
-    surface, centres, sol = _solution(case, info)
-    cf = plate_skin_friction(surface, flow.reynolds_per_m)
+    run = _plate_run(store, "flatplate_laminar", CASES / "flatplate-laminar.toml", level, "laminar flat plate")
+    if run is None:
+        return
+    flow, cf, centres, sol = run.flow, run.cf, run.centres, run.solution
     ref = blasius()["cf_sqrt_re"]
     sel = cf[(cf["re_x"] >= LAMINAR_RE_RANGE[0]) & (cf["re_x"] <= LAMINAR_RE_RANGE[1])]
     err = sel["cf_sqrt_re"] / ref - 1
-    rec = {"level": level, **_run_record(info, case, wall), "reference_cf_sqrt_re": ref,
+    rec = {"level": level, **_run_record(run.info, run.case, run.wall), "reference_cf_sqrt_re": ref,
            "re_range": list(LAMINAR_RE_RANGE),
            "cf_sqrt_re_max_error": float(err.abs().max()), "cf_sqrt_re_mean_error": float(err.mean()),
            "re_x": cf["re_x"].tolist(), "cf_sqrt_re": cf["cf_sqrt_re"].tolist(),
@@ -91,25 +118,19 @@ def flatplate_laminar(store: Store, level: str) -> None:
         inside = eta <= 8.0
         rec["profiles"][f"{x:g}"] = {"x": float(prof["x"].iloc[0]), "eta": eta[inside].tolist(), "u": u[inside].tolist(),
                                     "max_abs_error": float(np.abs(u[inside] - blasius_velocity(eta[inside])).max())}
-    store.put(key, rec, started)
+    store.put(run.key, rec, run.started)
     say(f"  cf sqrt(Re_x): max error {100 * rec['cf_sqrt_re_max_error']:.2f} % over Re_x 1e4..1e5; profiles "
         + ", ".join(f"x {k}: max |du/U| {v['max_abs_error']:.4f}" for k, v in rec["profiles"].items()))
 
 
 def flatplate_m2(store: Store, level: str) -> None:
-    key = f"flatplate_m2/{level}"
-    if store.has(key):
-        return
-    from fosc.spec import load_spec
-    from fosc.verification import compressible_plate, plate_profile, plate_skin_friction
+    from fosc.verification import compressible_plate, plate_profile
 
-    flow = load_spec(M2_SPEC).flow_state()
-    say(f"M 2 laminar flat plate, {level}")
-    started = start_record()
-    wall, case, info = _steady(M2_SPEC, level, RUNS / f"flatplate-m2-{level}")
-    surface, centres, sol = _solution(case, info)
+    run = _plate_run(store, "flatplate_m2", M2_SPEC, level, "M 2 laminar flat plate")
+    if run is None:
+        return
+    flow, cf, centres, sol, surface = run.flow, run.cf, run.centres, run.solution, run.surface
     theory = compressible_plate(flow.mach, flow.T, gamma=flow.gamma)
-    cf = plate_skin_friction(surface, flow.reynolds_per_m)
     sel = cf[(cf["re_x"] >= M2_RE_RANGE[0]) & (cf["re_x"] <= M2_RE_RANGE[1])]
     err = sel["cf_sqrt_re"] / theory["cf_sqrt_re"] - 1
     on = (surface["xc"] >= sel["x"].min()) & (surface["xc"] <= sel["x"].max())
@@ -117,7 +138,7 @@ def flatplate_m2(store: Store, level: str) -> None:
     # half the first-cell height, where T differs from T_w by O(h^2) for the adiabatic wall)
     t_wall = {f"{x:g}": float(plate_profile(centres, sol, x, flow.gas_constant)["T"].iloc[0] / flow.T)
               for x in PROFILE_STATIONS}
-    rec = {"level": level, **_run_record(info, case, wall), "mach": flow.mach, "T_e": flow.T,
+    rec = {"level": level, **_run_record(run.info, run.case, run.wall), "mach": flow.mach, "T_e": flow.T,
            "reference_cf_sqrt_re": theory["cf_sqrt_re"], "reference_g_wall": theory["g_wall"],
            "re_range": list(M2_RE_RANGE),
            "cf_sqrt_re_max_error": float(err.abs().max()), "cf_sqrt_re_mean_error": float(err.mean()),
@@ -125,39 +146,32 @@ def flatplate_m2(store: Store, level: str) -> None:
            "wall_cp_in_range": [float(surface.loc[on, "Cp"].min()), float(surface.loc[on, "Cp"].max())],
            "wall_temperature_ratio": t_wall,
            "wall_temperature_error": max(abs(v / theory["g_wall"] - 1) for v in t_wall.values())}
-    store.put(key, rec, started)
+    store.put(run.key, rec, run.started)
     say(f"  cf sqrt(Re_x) max error {100 * rec['cf_sqrt_re_max_error']:.2f} %, T_w/T_e "
         + ", ".join(f"{v:.3f}" for v in t_wall.values()) + f" (similarity {theory['g_wall']:.3f})")
 
 
 def flatplate_sa(store: Store, level: str) -> None:
-    key = f"flatplate_sa/{level}"
-    if store.has(key):
-        return
-    from fosc.spec import load_spec
-    from fosc.verification import TMR_SA_FLATPLATE, log_law, plate_profile, plate_skin_friction, wall_units
+    from fosc.verification import TMR_SA_FLATPLATE, log_law, plate_profile, wall_units
 
-    spec = CASES / "flatplate-sa.toml"
-    flow = load_spec(spec).flow_state()
-    say(f"SA flat plate (TMR), {level}")
-    started = start_record()
-    wall, case, info = _steady(spec, level, RUNS / f"flatplate-sa-{level}")
-    surface, centres, sol = _solution(case, info)
-    cf = plate_skin_friction(surface, flow.reynolds_per_m)
+    run = _plate_run(store, "flatplate_sa", CASES / "flatplate-sa.toml", level, "SA flat plate (TMR)")
+    if run is None:
+        return
+    flow, cf, centres, sol = run.flow, run.cf, run.centres, run.solution
     x0 = TMR_SA_FLATPLATE["x"]
     cf97 = float(np.interp(x0, cf["x"], cf["cf"]))
     prof = plate_profile(centres, sol, x0, flow.gas_constant)
     w = wall_units(prof, float(np.interp(prof["x"].iloc[0], cf["x"], cf["cf"])), flow.rho, flow.velocity)
     log = (w["y_plus"] > 30) & (w["y_plus"] < 300)
     dev = (w["u_plus"][log] - log_law(w["y_plus"][log])).abs()
-    rec = {"level": level, **_run_record(info, case, wall), "cf_x097": cf97,
+    rec = {"level": level, **_run_record(run.info, run.case, run.wall), "cf_x097": cf97,
            "reference_cf": TMR_SA_FLATPLATE["cf_cfl3d"], "cf_error": cf97 / TMR_SA_FLATPLATE["cf_cfl3d"] - 1,
            "y_plus_first_cell_at_x097": float(np.interp(x0, cf["x"], cf["y_plus"])),
            "log_law_max_deviation_u_plus": float(dev.max()) if len(dev) else float("nan"),
            "log_law_points": int(log.sum()),
            "x": cf["x"].tolist(), "cf": cf["cf"].tolist(),
            "y_plus": w["y_plus"][w["y_plus"] < 5000].tolist(), "u_plus": w["u_plus"][w["y_plus"] < 5000].tolist()}
-    store.put(key, rec, started)
+    store.put(run.key, rec, run.started)
     say(f"  cf(0.97) {cf97:.6f} ({100 * rec['cf_error']:+.2f} % of CFL3D), log law max |du+| "
         f"{rec['log_law_max_deviation_u_plus']:.2f} over {rec['log_law_points']} cells")
 
