@@ -85,6 +85,64 @@ def lfd_modes_table(kinematics: Mapping[str, Kinematics], dt: float | None = Non
     return pd.DataFrame(rows, columns=list(LFD_FILE_COLUMNS) + ["s_re", "s_im"])
 
 
+#: a mode whose frame amplitudes lie within this relative distance of the span of other modes'
+#: is composed from their responses (round-off of the harmonic projections: ~3e-16)
+COMPOSE_TOL = 1e-9
+
+
+def composition(kinematics: Mapping[str, Kinematics]) -> dict[str, dict[str, complex]]:
+    """The modes whose first-harmonic frame motion is a combination of earlier modes' at the same
+    omega: {mode: {parent: coefficient}}. The LFD system is linear in the frame amplitudes, so such
+    a mode's response is the same combination of its parents' responses and needs no linear solve
+    of its own: the flap is the pitch plus the plunge that cancels its change of alpha, and
+    flap = pitch - plunge exactly (to round-off, at every alpha0). Its cross-check is vacuous in
+    the LFD (the closure of a linear system is zero), so nothing is lost."""
+    vec = {m: np.array([frame_harmonics(k)[s] for s in FRAME_SIGNALS]) for m, k in kinematics.items()}
+    basis: list[str] = []
+    out: dict[str, dict[str, complex]] = {}
+    for m, kin in kinematics.items():
+        same = [b for b in basis if math.isclose(kinematics[b].omega, kin.omega, rel_tol=1e-12)]
+        if same:
+            A = np.stack([vec[b] for b in same], axis=1)
+            c = np.linalg.lstsq(A, vec[m], rcond=None)[0]
+            if np.linalg.norm(A @ c - vec[m]) <= COMPOSE_TOL * np.linalg.norm(vec[m]):
+                out[m] = {b: complex(x) for b, x in zip(same, c) if abs(x) > COMPOSE_TOL}
+                continue
+        basis.append(m)
+    return out
+
+
+def composition_text(coeffs: Mapping[str, complex]) -> str:
+    """'pitch - plunge' for {pitch: 1, plunge: -1} (record attribute lfd_composed_from)."""
+    terms: list[str] = []
+    for parent, c in coeffs.items():
+        c = complex(c)
+        real = abs(c.imag) <= COMPOSE_TOL * abs(c)
+        neg = real and c.real < 0
+        num = f"{abs(c.real):g}" if real else f"({c.real:g}{c.imag:+g}i)"
+        term = parent if num == "1" else f"{num} {parent}"
+        terms.append(("-" if neg else "") + term if not terms else ("- " if neg else "+ ") + term)
+    return " ".join(terms)
+
+
+def composed_result(parents: Mapping[str, Mapping], coeffs: Mapping[str, complex], mode: str) -> dict:
+    """A row of lfd_result.csv for a composed mode from its parents' rows: the amplitudes combined,
+    the steady state theirs; no GMRES iterations of its own; its linear residual estimated as the
+    largest of its parents' (the combination's true residual is not evaluated)."""
+    rows = [parents[p] for p in coeffs]
+    first = rows[0]
+    statuses = {str(r["status"]) for r in rows}
+    row = {"mode": mode, "omega": first["omega"], "steady_status": first["steady_status"],
+           "steady_iters": first["steady_iters"], "CA0": first["CA0"], "CN0": first["CN0"], "Cm0": first["Cm0"],
+           "status": "skipped" if "skipped" in statuses else "solved" if statuses == {"solved"} else "not_solved",
+           "gmres_iters": 0, "residual_evals": 0, "seconds": 0.0,
+           "linear_residual": max(float(r["linear_residual"]) for r in rows)}
+    for c in ("Cm", "CN", "CA"):
+        z = sum(complex(coeffs[p]) * complex(parents[p][f"{c}_re"], parents[p][f"{c}_im"]) for p in coeffs)
+        row[f"{c}_re"], row[f"{c}_im"] = z.real, z.imag
+    return row
+
+
 def derivatives(kin: Kinematics, reference_length: float, amplitudes: Mapping[str, complex],
                 mean: Mapping[str, float]) -> dict[str, float]:
     """The fit's coefficients of the mode (fosc.fit.REGRESSORS names) from complex amplitudes.

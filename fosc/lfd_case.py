@@ -79,7 +79,9 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         todo = [m for m in todo if m not in done]
         if not todo:
             return outcomes
-        job.lfd_modes = lfd.lfd_modes_table({m: kins[m] for m in todo})
+        composed = lfd.composition({m: kins[m] for m in todo}) if spec.motion.lfd_compose else {}
+        solve = [m for m in todo if m not in composed]
+        job.lfd_modes = lfd.lfd_modes_table({m: kins[m] for m in solve})
         if force:
             for stale in adapter.resume_files:
                 (job.case_dir / stale).unlink(missing_ok=True)
@@ -103,9 +105,14 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         if raw is not None and raw.lfd is None:
             raise FoscError(f"case {job.name}: the solver returned no LFD result", f"see {job.case_dir / 'solver.log'}",
                             exit_code=3)
-        result = raw.lfd.set_index("mode") if raw is not None else None
+        rows: dict = {}
+        if raw is not None:  # (todo is empty after a failed start)
+            result = raw.lfd.set_index("mode")
+            rows = {m: result.loc[m] for m in solve}
+            for m, coeffs in composed.items():
+                rows[m] = lfd.composed_result(rows, coeffs, m)
         for m in todo:
-            row = result.loc[m]
+            row = rows[m]
             if row["status"] == "skipped":
                 fallback.append((m, str(row["steady_status"])))
                 continue
@@ -113,11 +120,14 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
             mjob = make_job(specs[m], study, mesh, threads)
             attrs = solver_history_attributes(specs[m], mjob, raw.solver_version, started, finished)
             attrs.update(extra, lfd_case=job.name, method_requested=method)
+            how = f"linear solve {row['status']} in {int(row['gmres_iters'])} GMRES iterations"
+            if m in composed:
+                attrs["lfd_composed_from"] = lfd.composition_text(composed[m])
+                how = f"composed as {attrs['lfd_composed_from']} (no solve of its own)"
             path = study.history_path(mjob.name)
             write_history(path, data, attrs, complete=True, status="complete")
             outcomes.append(CaseOutcome(mjob.name, m, alpha, "done", path,
-                                        f"lfd: linear solve {row['status']} in {int(row['gmres_iters'])} GMRES iterations "
-                                        f"(steady start {row['steady_status']})", n_rows=1))
+                                        f"lfd: {how} (steady start {row['steady_status']})", n_rows=1))
         if raw is not None:
             write_case_json(job, steady, {"started": started, "finished": finished, "status": "complete",
                                           "method": method, "modes": list(todo)})

@@ -274,3 +274,55 @@ def test_auto_method_falls_back_to_the_time_domain_when_the_steady_start_fails(t
     assert lfd_status.startswith("failed: ") and "diverged" in lfd_status
     for o in res.outcomes:  # both modes tried: the first failure does not drop the second
         assert "auto: steady start failed" in o.message and "diverged in the steady phase" in o.message
+
+
+@pytest.mark.slow
+def test_lfd_flap_composed_as_pitch_minus_plunge_equals_its_own_solve(tmp_path, mesh_cache):
+    """The flap's frame motion is the pitch's minus the plunge's, so by default the LFD solves two
+    modes and composes the flap (no GMRES of its own); plate tiny: its Cmq and Cm_theta equal those
+    of a flap solved on its own (lfd_compose = false) to 1e-5 of Cmq (the linear-solve tolerance)."""
+    from conftest import spec_with_settings
+    from fosc.history import read_history
+    from fosc.separate import separate
+    from fosc.spec import apply_overrides
+    from fosc.sweep import run_sweep
+
+    fits = {}
+    for compose in (True, False):
+        spec = apply_overrides(spec_with_settings("plate"), method="lfd", level="tiny")
+        spec = spec.model_copy(update={"motion": spec.motion.model_copy(update={"lfd_compose": compose})})
+        st = tmp_path / f"compose-{compose}"
+        res = run_sweep(spec, [0.0], ["pitch", "plunge", "flap"], study_dir=st)
+        assert [o.status for o in res.outcomes] == ["done"] * 3
+        solved = pd.read_csv(st / "cases" / "lfd_a0" / "lfd_modes.csv")["mode"].tolist()
+        flap = read_history(st / "results" / "flap_a0.h5")
+        if compose:
+            assert solved == ["pitch", "plunge"]
+            assert flap.attrs["lfd_composed_from"] == "pitch - plunge"
+            assert int(flap.data["gmres_iters"].iloc[0]) == 0
+        else:
+            assert solved == ["pitch", "plunge", "flap"] and "lfd_composed_from" not in flap.attrs
+            assert int(flap.data["gmres_iters"].iloc[0]) > 0
+        fits[compose] = separate(st / "results").fits
+    a, b = ({f.mode: f.coefficients for f in fits[c]} for c in (True, False))
+    for name in ("Cmq", "Cm_theta"):
+        assert a["flap"][name] == pytest.approx(b["flap"][name], abs=1e-5 * abs(b["flap"]["Cmq"]))
+    assert a["pitch"] == b["pitch"] and a["plunge"] == b["plunge"]  # the solved modes are untouched
+
+
+@pytest.mark.parametrize("alpha0_deg", [0.0, 10.0, 45.0, 85.0])
+def test_flap_motion_is_pitch_minus_plunge_and_nothing_else_composes(alpha0_deg):
+    """fosc.lfd.composition: at every alpha0 the flap's frame amplitudes are the pitch's minus the
+    plunge's (to round-off); pitch and plunge are independent; a different omega never composes."""
+    from fosc.lfd import composition, composition_text
+    from fosc.motion import Kinematics
+
+    V, w, a0, A = 516.97, 2924.3, math.radians(alpha0_deg), math.radians(1.0)
+    kins = {m: Kinematics.for_mode(m, a0, A, w, V) for m in ("pitch", "plunge", "flap")}
+    comp = composition(kins)
+    assert list(comp) == ["flap"] and composition_text(comp["flap"]) == "pitch - plunge"
+    assert comp["flap"]["pitch"] == pytest.approx(1.0, abs=1e-12)
+    assert comp["flap"]["plunge"] == pytest.approx(-1.0, abs=1e-12)
+    assert composition({"flap": kins["flap"], "pitch": kins["pitch"]}) == {}
+    other = {**kins, "flap": Kinematics.for_mode("flap", a0, A, 1.5 * w, V)}
+    assert composition(other) == {}

@@ -126,6 +126,10 @@ class MotionSpec(_Strict):
     #: time_domain (default), lfd (linearised frequency domain, docs/lfd.md) or auto (LFD where
     #: the steady start converges, else the time domain); cycles/steps_per_cycle: time domain only
     method: Literal[METHODS] = "time_domain"  # type: ignore[valid-type]
+    #: LFD: a mode whose motion is a combination of the other requested modes' (flap = pitch -
+    #: plunge) gets the same combination of their responses instead of a linear solve of its own
+    #: (fosc.lfd.composition); false solves every mode (to check the composition)
+    lfd_compose: bool = True
 
     @model_validator(mode="after")
     def _check(self) -> "MotionSpec":
