@@ -5,11 +5,12 @@
 2. time to answer: ANF alpha 0 pitching, the cheapest time resolution whose damping sum is
    within 1 % of the fully resolved one (200 steps per cycle, 3 cycles, as the reference work);
 3. peak memory per cell;
-4. (issue 4) OpenFOAM on the same coarse mesh, same case: wall time and damping sum, as ratios.
+4. (issue 4) OpenFOAM on the same coarse mesh, same case: wall time and damping sum, as ratios;
+5. the fast path (benchmarks/bench_fast.py): the steady start and the LFD's three modes.
 
 Results accumulate in docs/bench/results.json, each with its provenance (commit, date, machine
 load at start and end; benchmarks/common.py): a record of other code is measured again, not
-reused. They are written up in docs/performance.md. Usage: python benchmarks/bench.py [--only throughput|tta|openfoam] [--force]
+reused. They are written up in docs/performance.md. Usage: python benchmarks/bench.py [--only throughput|tta|openfoam|fast] [--force]
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from fosc.layout import Study
 from fosc.names import MESH_LEVELS, case_name
 
 from common import REPO, Store, describe_provenance, fosc, say, start_record
+import bench_fast
 
 RUNS = REPO / "bench-runs"
 STORE = REPO / "docs" / "bench" / "results.json"
@@ -326,6 +328,7 @@ def write_report(store: Store, out: Path = REPO / "docs" / "performance.md") -> 
         else:
             lines += ["| openfoam | (not finished: `make bench` resumes it from its checkpoint) | | | |"]
         lines.append("")
+    lines += bench_fast.report_lines(store)
     win = store.get("compare/coarse/windows")
     if win and win.get("openfoam"):
         lines += ["### Both solvers fitted over the same part of the cycle", "",
@@ -352,7 +355,7 @@ def write_report(store: Store, out: Path = REPO / "docs" / "performance.md") -> 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--only", choices=["throughput", "tta", "openfoam", "windows"], default=None)
+    ap.add_argument("--only", choices=["throughput", "tta", "openfoam", "windows", "fast"], default=None)
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--levels", default="coarse,medium")
     args = ap.parse_args()
@@ -363,6 +366,11 @@ def main() -> None:
     if args.only in (None, "tta"):
         for level in args.levels.split(","):
             time_to_answer(store, level)
+            write_report(store)
+    if args.only in (None, "fast"):
+        for level in args.levels.split(","):
+            bench_fast.steady_start(store, level)
+            bench_fast.lfd_three_modes(store, level)
             write_report(store)
     if args.only in (None, "openfoam"):
         compare_openfoam(store)

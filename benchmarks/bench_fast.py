@@ -1,0 +1,109 @@
+"""The fast-path items of `make bench` (benchmarks/bench.py): the steady start and the linearised
+frequency domain (docs/lfd.md) on the ANF at alpha 0, as a user runs them.
+
+  steady/<level>  `fosc run --mode steady --alpha 0 --level L --threads 2`: wall time, iterations,
+                  how it stopped (converged / settled / unsteady), the forces at the end
+  lfd/<level>     `fosc sweep --alphas 0 --modes pitch,plunge,flap --method lfd --threads 2`, then the
+                  derivatives of each mode: wall time of the whole command (meshing included: the
+                  study is new), the steady start, GMRES iterations per mode
+"""
+from __future__ import annotations
+
+import json
+import time
+
+from common import REPO, Store, describe_provenance, fosc, say, start_record
+
+RUNS = REPO / "bench-runs"
+ANF = str(REPO / "cases" / "anf.toml")
+LFD_MODES = ("pitch", "plunge", "flap")
+
+
+def _fresh(study):
+    """A new study directory for a measurement that must include its own meshing and start."""
+    import shutil
+
+    shutil.rmtree(study, ignore_errors=True)
+    return study
+
+
+def steady_start(store: Store, level: str) -> None:
+    key = f"steady/{level}"
+    if store.has(key):
+        return
+    from fosc.history import read_history
+    from fosc.layout import Study
+
+    study = RUNS / f"steady-{level}"
+    say(f"steady start: ANF {level}, alpha 0")
+    fosc("mesh", "--case", ANF, "--level", level, "--study", str(_fresh(study)))  # meshing not timed
+    started = start_record()
+    wall = fosc("run", "--case", ANF, "--mode", "steady", "--alpha", "0", "--level", level, "--threads", "2",
+                "--study", str(study), log=study / "bench.log")
+    h = read_history(Study(study).history_path("steady_a0"))
+    last = h.data.iloc[-1]
+    status = json.loads((study / "cases" / "steady_a0" / "steady.json").read_text())
+    rec = {"level": level, "cli_wall_s": wall, "status": status["status"], "iterations": int(status["iterations"]),
+           "residual_drop": float(status["residual_drop"]), "force_spread": float(status["force_spread"]),
+           "CA": float(last["CA"]), "CN": float(last["CN"]), "Cm": float(last["Cm"])}
+    store.put(key, rec, started)
+    say(f"  {rec['status']} after {rec['iterations']} iterations, {wall:.0f} s")
+
+
+def lfd_three_modes(store: Store, level: str) -> None:
+    key = f"lfd/{level}"
+    if store.has(key):
+        return
+    from fosc.history import read_history
+    from fosc.separate import separate
+
+    study = _fresh(RUNS / f"lfd-{level}")
+    say(f"LFD: ANF {level}, alpha 0, {', '.join(LFD_MODES)}")
+    started = start_record()
+    t0 = time.perf_counter()
+    fosc("sweep", "--case", ANF, "--level", level, "--alphas", "0", "--modes", ",".join(LFD_MODES), "--method",
+         "lfd", "--threads", "2", "--study", str(study), log=study.parent / f"lfd-{level}.log")
+    wall = time.perf_counter() - t0
+    res = separate(study / "results", write=False)
+    row = res.table.iloc[0]
+    modes = {}
+    for m in LFD_MODES:
+        h = read_history(study / "results" / f"{m}_a0.h5")
+        modes[m] = {"gmres_iters": int(h.data["gmres_iters"].iloc[0]), "lfd_status": str(h.attrs["lfd_status"]),
+                    "linear_residual": float(h.data["linear_residual"].iloc[0]),
+                    "composed_from": str(h.attrs.get("lfd_composed_from", ""))}
+    h = read_history(study / "results" / "pitch_a0.h5")
+    rec = {"level": level, "cli_wall_s": wall, "steady_status": str(h.attrs["steady_status"]),
+           "steady_iterations": int(h.attrs["steady_iters"]), "modes": modes,
+           **{c: float(row[c]) for c in ("Cm_alpha_pitch", "Cm_alpha_plunge", "damping_sum", "Cmq", "Cm_alphadot")}}
+    store.put(key, rec, started)
+    say(f"  {wall:.0f} s; damping sum {rec['damping_sum']:.2f}, Cm_alpha {rec['Cm_alpha_pitch']:.3f}")
+
+
+def report_lines(store: Store) -> list[str]:
+    lines = []
+    steady = [v for k, v in sorted(store.data.items()) if k.startswith("steady/")]
+    if steady:
+        lines += ["## Steady start: ANF, alpha 0, 2 threads", "",
+                  "Command: `fosc run --mode steady --alpha 0 --level L --threads 2` (mesh built beforehand, not timed; "
+                  "`python benchmarks/bench.py --only fast`).", "",
+                  "| mesh | stopped | iterations | residual drop | force spread | CA | Cm | wall [s] |",
+                  "|---|---|---|---|---|---|---|---|"]
+        lines += [f"| ANF {v['level']} | {v['status']} | {v['iterations']} | {v['residual_drop']:.2e} | "
+                  f"{v['force_spread']:.2e} | {v['CA']:.5f} | {v['Cm']:.5f} | {v['cli_wall_s']:.0f} |" for v in steady]
+        lines += ["", describe_provenance(steady), ""]
+    lfd = [v for k, v in sorted(store.data.items()) if k.startswith("lfd/")]
+    if lfd:
+        lines += ["## Linearised frequency domain: ANF, alpha 0, three modes, 2 threads", "",
+                  "Command: `fosc sweep --alphas 0 --modes pitch,plunge,flap --method lfd --level L --threads 2` in a new "
+                  "study (meshing included), docs/lfd.md.", "",
+                  "| mesh | steady start | GMRES iterations (pitch / plunge / flap) | Cm_alpha | damping sum | Cmq | "
+                  "Cm_alphadot | wall [s] |", "|---|---|---|---|---|---|---|---|"]
+        for v in lfd:
+            its = " / ".join(f"{m['gmres_iters']}" + (f" ({m['composed_from']})" if m["composed_from"] else "")
+                             for m in v["modes"].values())
+            lines.append(f"| ANF {v['level']} | {v['steady_status']} after {v['steady_iterations']} | {its} | "
+                         f"{v['Cm_alpha_pitch']:.3f} | {v['damping_sum']:.2f} | {v['Cmq']:.2f} | {v['Cm_alphadot']:.3f} | "
+                         f"{v['cli_wall_s']:.0f} |")
+        lines += ["", describe_provenance(lfd), ""]
+    return lines
