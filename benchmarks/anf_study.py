@@ -64,7 +64,11 @@ def main(argv=None) -> int:
     say(f"fosc {' '.join(sweep)}")
     t0 = time.perf_counter()
     # the sweep's own progress and table go to the terminal; a failed case does not stop the report
-    rc = subprocess.run(FOSC + sweep, cwd=REPO).returncode
+    try:
+        rc = subprocess.run(FOSC + sweep, cwd=REPO).returncode
+    except KeyboardInterrupt:  # the sweep got the same Ctrl-C and kept what it had
+        say("interrupted: run the same command again to resume")
+        return 130
     wall = time.perf_counter() - t0
     rep = subprocess.run(FOSC + ["report", "--study", str(study)], cwd=REPO, capture_output=True, text=True)
     if rep.returncode != 0:

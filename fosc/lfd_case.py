@@ -91,6 +91,10 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         fallback: list[tuple[str, str]] = []  # (mode, why the steady start is no base state)
         try:
             raw = adapter.run(job, progress)
+        except KeyboardInterrupt:  # the steady start resumes from its checkpoint next time
+            write_case_json(job, steady, {"started": started, "finished": now_iso(), "method": method,
+                                          "modes": list(todo), "status": "interrupted"})
+            raise
         except SolverError as exc:
             write_case_json(job, steady, {"started": started, "finished": now_iso(), "method": method,
                                           "modes": list(todo), "status": f"failed: {exc.message}"})
