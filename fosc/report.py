@@ -306,10 +306,9 @@ def plot_static(fits: list[CaseFit], out_dir: Path) -> Path | None:
 
 def case_note(f: CaseFit) -> str:
     """Why a case's numbers deserve a second look (or how they were obtained), for the cases table."""
+    # (an unsteady steady start is no defect of a time-domain case, whose transient cycle absorbs
+    # it; the fit says so for an LFD record, in its warnings)
     notes = [str(f.attrs["method_note"])] if f.attrs.get("method_note") else []
-    status = f.attrs.get("steady_status")
-    if status and status not in ("converged", "settled"):
-        notes.append(f"steady start {status}")
     notes += [w.split(": ", 1)[-1] for w in f.warnings]
     return "; ".join(dict.fromkeys(notes)) or "-"
 

@@ -104,6 +104,6 @@ def test_report_draws_lfd_records_as_first_harmonic_loops(tmp_path):
         assert (tmp_path / "report" / name).stat().st_size > 10_000, name
         assert f"]({name})" in text, name
     case_row = next(line for line in text.splitlines() if line.startswith("| pitch_a0 |"))
-    assert "| lfd |" in case_row and "steady start unsteady" in case_row
+    assert "| lfd |" in case_row and "steady start that is unsteady" in case_row
     assert float(derivative_table(text)["0"]["Cmq+Cm_alphadot"]) == pytest.approx(D["Cmq"] + D["Cm_alphadot"],
                                                                                     rel=1e-9)
