@@ -1,6 +1,6 @@
 """The ANF study as the reference work runs it (`make anf-study`): 13 angles x 3 modes with
-`fosc sweep --method auto`, then `fosc report`, copied to docs/anf-study/ with the command, the
-commit, the machine's load and the wall time.
+`fosc sweep --method auto`, then `fosc report`, copied to docs/anf-study/<level>/ with the
+command, the commit, the machine's load and the wall time.
 
 The study directory keeps every finished case, so an interrupted study resumes (the sweep skips
 what is done); the wall time reported is the sum of the cases' own run times (history attributes
@@ -55,9 +55,10 @@ def main(argv=None) -> int:
     ap.add_argument("--method", default="auto")
     ap.add_argument("--threads", default="2")
     ap.add_argument("--study", type=Path, default=None, help="study directory (default: study-anf-<level>)")
-    ap.add_argument("--out", type=Path, default=REPO / "docs" / "anf-study")
+    ap.add_argument("--out", type=Path, default=None, help="default: docs/anf-study/<level>")
     args = ap.parse_args(argv)
     study = (args.study or REPO / f"study-anf-{args.level}").resolve()
+    args.out = args.out or REPO / "docs" / "anf-study" / args.level
     sweep = ["sweep", "--case", "anf", "--level", args.level, "--alphas", args.alphas, "--modes", args.modes,
              "--method", args.method, "--threads", args.threads, "--study", str(study)]
     started = start_record()
