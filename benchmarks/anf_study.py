@@ -21,6 +21,7 @@ from common import REPO, FOSC, Store, describe_provenance, say, start_record
 
 from fosc.history import read_history
 from fosc.io import write_atomic
+from fosc.verification import ANF_RANS_ALPHA0
 
 #: the reference work's angles (../shared/reference/method.md, issue "The derivative in seconds")
 ALPHAS = "0,5,10,15,20,25,30,35,45,55,65,75,85"
@@ -71,7 +72,11 @@ def main(argv=None) -> int:
         say("interrupted: run the same command again to resume")
         return 130
     wall = time.perf_counter() - t0
-    rep = subprocess.run(FOSC + ["report", "--study", str(study)], cwd=REPO, capture_output=True, text=True)
+    # the published points (transient RANS at alpha 0) drawn beside the study's
+    ref = study / "reference.csv"
+    write_atomic(ref, ",".join(ANF_RANS_ALPHA0) + "\n" + ",".join(str(v) for v in ANF_RANS_ALPHA0.values()) + "\n")
+    rep = subprocess.run(FOSC + ["report", "--study", str(study), "--reference", str(ref)], cwd=REPO,
+                         capture_output=True, text=True)
     if rep.returncode != 0:
         print(rep.stderr, file=sys.stderr)
         return rep.returncode
@@ -89,8 +94,10 @@ def main(argv=None) -> int:
     shutil.copy2(study / "runs.json", tmp / "runs.json")
     lines = [f"# ANF study: {len(args.alphas.split(','))} angles x {args.modes}, {args.level} mesh, --method {args.method}",
              "", "Made by `make anf-study` (benchmarks/anf_study.py), which runs", "",
-             "```", f"fosc {' '.join(sweep).replace(str(study), study.name)}", f"fosc report --study {study.name}", "```",
-             "", f"and copies `{study.name}/report/` here. The report itself: [summary.md](summary.md).", "",
+             "```", f"fosc {' '.join(sweep).replace(str(study), study.name)}",
+             f"fosc report --study {study.name} --reference {study.name}/reference.csv", "```",
+             "", f"and copies `{study.name}/report/` here. The report itself: [summary.md](summary.md). Crosses in "
+             "its plots: the transient RANS (SA) values at alpha 0 of docs/reference.md.", "",
              f"**Wall time: {case_s / 60:.1f} min** of solver runs (the cases' own run times summed, an LFD angle "
              f"once; the study may have been run in several invocations: runs.json).",
              f"Invocations: " + "; ".join(f"{r['date']}: {r['wall_s'] / 60:.1f} min (sweep exit {r['sweep_exit']})"

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from fosc.io import write_atomic
+from fosc.verification import ANF_RANS_ALPHA0
 
 import validate_viscous
 from common import REPO, Store, describe_provenance, fosc, say, start_record
@@ -289,7 +290,8 @@ def write_report(store: Store) -> Path:
     anfs = sorted((v for k, v in store.data.items() if k.startswith("anf/")), key=lambda v: -v["cells"])
     if anfs:
         L += ["## ANF, alpha 0, M 1.96, pivot 6.1 d, pitching (inviscid)", "",
-              "Reference: transient RANS Cm_alpha -16.5, damping sum -268.7; range Cm_alpha about -18.8 (docs/reference.md, ANF reference values).",
+              f"Reference: transient RANS Cm_alpha {ANF_RANS_ALPHA0['Cm_alpha']}, damping sum {ANF_RANS_ALPHA0['damping_sum']}; "
+              "range Cm_alpha about -18.8 (docs/reference.md, ANF reference values).",
               "Acceptance (issue 3): Cm_alpha in [-20.5, -15.0], damping sum in [-310, -240] on the medium mesh.", "",
               "| mesh | cells | steps/cycle x cycles | Cm_alpha | Cmq + Cm_alphadot | inner its/step (share at the cap) | wall [s] |",
               "|---|---|---|---|---|---|---|"]

@@ -12,6 +12,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+#: the ANF at alpha 0 (docs/reference.md, "Reference values at alpha = 0"): M 1.96, moment reference
+#: 6.1 d, per radian, rates scaled by d/(2V); transient RANS (SA), pitching mode
+ANF_RANS_ALPHA0 = {"alpha_deg": 0.0, "Cm_alpha": -16.5, "damping_sum": -268.7}
+
 # docs/reference.md, verification case 1: linearised supersonic thin-plate theory (rates scaled by c/(2V)).
 
 
