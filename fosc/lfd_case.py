@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 from fosc.adapter import Progress
 from fosc.case import (CaseOutcome, build_case_mesh, check_solver, completed_history, make_job, prepare_spec,
                        run_case, take_case_lock)
-from fosc.errors import FoscError
+from fosc.errors import FoscError, SolverError
 from fosc.layout import Study
 from fosc.motion import OSCILLATING_MODES, Kinematics
 from fosc.names import case_name
@@ -79,22 +79,44 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         todo = [m for m in todo if m not in done]
         if not todo:
             return outcomes
-        job.lfd_modes = lfd.lfd_modes_table({m: kins[m] for m in todo})
+        composed = lfd.composition({m: kins[m] for m in todo}) if spec.motion.lfd_compose else {}
+        solve = [m for m in todo if m not in composed]
+        job.lfd_modes = lfd.lfd_modes_table({m: kins[m] for m in solve})
         if force:
             for stale in adapter.resume_files:
                 (job.case_dir / stale).unlink(missing_ok=True)
         job.case_dir.mkdir(parents=True, exist_ok=True)
         started = now_iso()
         write_case_json(job, steady, {"started": started, "status": "running", "method": method, "modes": list(todo)})
-        raw = adapter.run(job, progress)
+        fallback: list[tuple[str, str]] = []  # (mode, why the steady start is no base state)
+        try:
+            raw = adapter.run(job, progress)
+        except KeyboardInterrupt:  # the steady start resumes from its checkpoint next time
+            write_case_json(job, steady, {"started": started, "finished": now_iso(), "method": method,
+                                          "modes": list(todo), "status": "interrupted"})
+            raise
+        except SolverError as exc:
+            write_case_json(job, steady, {"started": started, "finished": now_iso(), "method": method,
+                                          "modes": list(todo), "status": f"failed: {exc.message}"})
+            if method != "auto":
+                raise
+            # auto: a steady start that fails is no base state to linearise about; the time domain
+            # (its own start, with the motion's row-0 grid velocities) may still run: say why
+            fallback = [(m, f"failed ({exc.message})") for m in todo]
+            todo = []
+            raw = None
         finished = now_iso()
-        if raw.lfd is None:
+        if raw is not None and raw.lfd is None:
             raise FoscError(f"case {job.name}: the solver returned no LFD result", f"see {job.case_dir / 'solver.log'}",
                             exit_code=3)
-        result = raw.lfd.set_index("mode")
-        fallback = []
+        rows: dict = {}
+        if raw is not None:  # (todo is empty after a failed start)
+            result = raw.lfd.set_index("mode")
+            rows = {m: result.loc[m] for m in solve}
+            for m, coeffs in composed.items():
+                rows[m] = lfd.composed_result(rows, coeffs, m)
         for m in todo:
-            row = result.loc[m]
+            row = rows[m]
             if row["status"] == "skipped":
                 fallback.append((m, str(row["steady_status"])))
                 continue
@@ -102,13 +124,17 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
             mjob = make_job(specs[m], study, mesh, threads)
             attrs = solver_history_attributes(specs[m], mjob, raw.solver_version, started, finished)
             attrs.update(extra, lfd_case=job.name, method_requested=method)
+            how = f"linear solve {row['status']} in {int(row['gmres_iters'])} GMRES iterations"
+            if m in composed:
+                attrs["lfd_composed_from"] = lfd.composition_text(composed[m])
+                how = f"composed as {attrs['lfd_composed_from']} (no solve of its own)"
             path = study.history_path(mjob.name)
             write_history(path, data, attrs, complete=True, status="complete")
             outcomes.append(CaseOutcome(mjob.name, m, alpha, "done", path,
-                                        f"lfd: linear solve {row['status']} in {int(row['gmres_iters'])} GMRES iterations "
-                                        f"(steady start {row['steady_status']})", n_rows=1))
-        write_case_json(job, steady, {"started": started, "finished": finished, "status": "complete",
-                                      "method": method, "modes": list(todo)})
+                                        f"lfd: {how} (steady start {row['steady_status']})", n_rows=1))
+        if raw is not None:
+            write_case_json(job, steady, {"started": started, "finished": finished, "status": "complete",
+                                          "method": method, "modes": list(todo)})
     finally:
         lock.release()
     for m, steady_status in fallback:
@@ -116,8 +142,13 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         if log is not None:
             log(f"{case_name(m, alpha)}: {note}")
         td = apply_overrides(specs[m], method="time_domain")
-        out = run_case(td, m, alpha, study.root, progress=progress, force=force, threads=threads, mesh=mesh,
-                       log=log, method_note=note)
-        out.message = f"{note}; {out.message}"
+        try:
+            out = run_case(td, m, alpha, study.root, progress=progress, force=force, threads=threads, mesh=mesh,
+                           log=log, method_note=note)
+        except SolverError as exc:  # this mode failed; the angle's other modes are still tried
+            name = case_name(m, alpha)
+            out = CaseOutcome(name, m, alpha, "failed", study.history_path(name), f"{note}; {exc.message}", exc)
+        else:
+            out.message = f"{note}; {out.message}"
         outcomes.append(out)
     return outcomes
