@@ -132,6 +132,18 @@ def test_steady_start_stops_on_settled_forces_and_says_so(tmp_path, mesh_cache):
     assert max(np.ptp(prev.CN), np.ptp(prev.Cm)) > 1e-5 * max(abs(h.CA.iloc[-2]), abs(h.CN.iloc[-2]), abs(h.Cm.iloc[-2]))
 
 
+def test_first_order_steady_start_stops_on_settled_forces_too(tmp_path, mesh_cache):
+    """With order = 1 there is no second-order switch to wait for: the settled-forces stop applies
+    from the start (it never fired before, and a first-order run went to steady_max_iter with its
+    forces settled long before: ANF coarse alpha 10, force spread 1e-9 after 800 iterations)."""
+    _, job = real_job("plate", "steady", 2.0, tmp_path, mesh_cache, level="tiny")
+    job.solver_settings.update(order=1, steady_tol=1e-14, steady_max_iter=600, steady_force_tol=1e-5,
+                               steady_force_window=20)
+    raw = get_adapter("bundled").run(job)
+    assert raw.attrs["steady_status"] == "settled"
+    assert int(raw.attrs["steady_iterations"]) < 600
+
+
 def test_steady_start_that_neither_converges_nor_settles_is_reported_unsteady(tmp_path, mesh_cache):
     _, job = real_job("plate", "steady", 2.0, tmp_path, mesh_cache, level="tiny")
     job.solver_settings.update(steady_max_iter=5)

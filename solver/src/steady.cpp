@@ -99,7 +99,9 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   // then regrows by cfl_growth per iteration
   std::vector<double> cflc(n, cfg.cfl_min);
   if (restart && restart->cflc.size() == (size_t)n) cflc = restart->cflc;
-  bool second_started = cfg.first_order_iters <= 0 || (restart && restart->second);
+  // (order = 1: the scheme's own order from the start, so the settled-forces stop applies to it;
+  // it never did before: first-order runs ran to steady_max_iter with their forces long settled)
+  bool second_started = cfg.order == 1 || cfg.first_order_iters <= 0 || (restart && restart->second);
   if (second_started && st.second_iter == 0) st.second_iter = it0 + 1;  // no first-order start (or an older checkpoint)
   std::vector<double> sa_pt(S.turbulent ? n : 0);
   // model = sa: the SA residual (of the same evaluation as res) and its first value; converged
