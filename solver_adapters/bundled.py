@@ -66,9 +66,11 @@ class BundledSettings(BaseModel):
     limiter_freeze: float = Field(
         1e-2, ge=0, lt=1, description="steady: freeze the limiter once the residual has dropped by this factor (0 = never)")
     limiter_freeze_iter: int = Field(0, ge=0, description="steady: freeze the limiter at this iteration (0 = never)")
-    steady_solver: Literal["lusgs", "newton"] = Field(
-        "lusgs", description="steady: LU-SGS throughout, or LU-SGS start then (limiter frozen) Newton-GMRES once the "
-        "second-order residual has dropped by newton_switch_drop or stalled (linear_solver = gmres: Newton throughout)")
+    steady_solver: Literal["auto", "lusgs", "newton"] = Field(
+        "auto", description="steady: LU-SGS throughout, or LU-SGS start then (limiter frozen) Newton-GMRES once the "
+        "second-order residual has dropped by newton_switch_drop or stalled (linear_solver = gmres: Newton throughout); "
+        "auto = newton for the LFD's steady state (it needs a converged one: ANF medium alpha 0 converges in 232 "
+        "iterations where LU-SGS is unsteady after 800, docs/solver.md), lusgs otherwise")
     newton_switch_drop: float = Field(
         1e-2, ge=0, lt=1, description="steady newton: switch once the residual has dropped by this factor (0 = on a stall only)")
     steady_stall_window: int = Field(
@@ -144,12 +146,17 @@ class BundledSettings(BaseModel):
             raise ValueError(f"newton_cfl_max ({self.newton_cfl_max}) must be >= newton_cfl_start ({self.newton_cfl_start})")
         return self
 
-    def for_model(self, model: str) -> "BundledSettings":
-        """These settings for a case of flow model `model`: `linear_solver = auto` resolved (the one
-        place of that rule; an explicit lusgs or gmres is kept)."""
-        if self.linear_solver != "auto":
-            return self
-        return self.model_copy(update={"linear_solver": "lusgs" if model == "euler" else "gmres"})
+    def for_case(self, model: str, lfd: bool = False) -> "BundledSettings":
+        """These settings for a case of flow model `model` (lfd: the steady state of a linearised
+        frequency-domain run): the `auto` values resolved (the one place of those rules; an
+        explicit value is kept). The time-domain start stays LU-SGS: its transient cycle absorbs
+        an unsettled start, and the Newton start is slower where LU-SGS settles (ANF coarse)."""
+        update = {}
+        if self.linear_solver == "auto":
+            update["linear_solver"] = "lusgs" if model == "euler" else "gmres"
+        if self.steady_solver == "auto":
+            update["steady_solver"] = "newton" if lfd else "lusgs"
+        return self.model_copy(update=update) if update else self
 
     def config_items(self) -> list[tuple[str, str]]:
         """(key, value) of every field as solver.cfg spells it, in field order."""
@@ -197,7 +204,7 @@ class BundledAdapter(TemplatedAdapter):
     def prepare(self, job: CaseJob) -> Path:
         case_dir = job.case_dir
         case_dir.mkdir(parents=True, exist_ok=True)
-        settings = BundledSettings(**job.solver_settings).for_model(job.flow.model)
+        settings = BundledSettings(**job.solver_settings).for_case(job.flow.model, lfd=job.lfd_modes is not None)
         if job.unsteady:
             table = job.kinematics.table(job.times)
             replace_atomically(case_dir / "motion.csv",

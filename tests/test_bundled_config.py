@@ -31,7 +31,7 @@ def test_every_settings_field_is_written_to_solver_cfg(rendered_case):
     _, text = rendered_case
     keys = [ln.split("=", 1)[0].strip() for ln in _config_lines(text)]
     assert len(keys) == len(set(keys)), "a key is written twice"
-    defaults = BundledSettings().for_model("euler")
+    defaults = BundledSettings().for_case("euler")
     for name in BundledSettings.model_fields:
         assert f"{name} = {getattr(defaults, name)}" in text.splitlines(), f"{name} is not rendered with its value"
 
@@ -62,6 +62,26 @@ def test_implicit_method_follows_the_flow_model_unless_set(tmp_path, mesh_cache,
     lines = (job.case_dir / "solver.cfg").read_text().splitlines()
     assert f"model = {model}" in lines
     assert f"linear_solver = {expected}" in lines
+
+
+@pytest.mark.parametrize("lfd, setting, expected", [
+    (True, None, "newton"), (False, None, "lusgs"), (True, "lusgs", "lusgs"), (False, "newton", "newton")])
+def test_steady_start_is_newton_for_the_lfd_state_unless_set(tmp_path, mesh_cache, lfd, setting, expected):
+    """steady_solver = auto (the default) renders the LU-SGS-then-Newton start for the steady state
+    an LFD run linearises about, and LU-SGS for every other case; an explicit value is kept."""
+    import math
+
+    from fosc import lfd as lfd_mod
+    from fosc.motion import Kinematics
+
+    _, job = real_job("plate", "steady", 0.0, tmp_path, mesh_cache, level="tiny")
+    settings = {k: v for k, v in job.solver_settings.items() if k != "steady_solver"}
+    job.solver_settings = settings if setting is None else {**settings, "steady_solver": setting}
+    if lfd:
+        kin = Kinematics.for_mode("pitch", 0.0, math.radians(0.5), 50.0, job.flow.velocity)
+        job.lfd_modes = lfd_mod.lfd_modes_table({"pitch": kin})
+    get_adapter("bundled").prepare(job)
+    assert f"steady_solver = {expected}" in (job.case_dir / "solver.cfg").read_text().splitlines()
 
 
 def test_euler_config_unchanged_by_the_auto_default(tmp_path, mesh_cache):
