@@ -41,6 +41,14 @@ class BoundaryLayer(BaseModel):
                                                "y_plus")
     reynolds_length: Optional[float] = Field(None, gt=0, description="x of the cf estimate [m] "
                                              "(default: the body length)")
+    normals: Literal["angle_weighted", "gmsh"] = Field("angle_weighted", description="extrusion "
+                                                       "directions of the prism layers (3-D bodies): "
+                                                       "our angle-weighted node normals thinned at "
+                                                       "creases (fosc.mesh.layer_normals), or gmsh's "
+                                                       "own (per-triangle mean, no thinning)")
+    edge_scale: float = Field(0.3, gt=0, le=1, description="layer stack height at the walls' creases "
+                              "(fin edges and corners, fin roots, base rim) over the nominal, rising "
+                              "to 1 over the fin-edge cell size (normals = angle_weighted)")
     regime: Literal["turbulent", "laminar"] = Field("turbulent", description="which flat-plate skin "
                                                    "friction the y+ estimate uses")
     reynolds_per_m: float = Field(..., gt=0, description="rho V / mu of the free stream [1/m]")

@@ -26,14 +26,15 @@ from __future__ import annotations
 
 import math
 
-from . import anf, boundary_layer
+from . import anf, boundary_layer, layer_normals
 
 SYMMETRY_FACTOR = {"anf": 1.0, "plate": 1.0, "flatplate": 1.0}
 BODIES = tuple(SYMMETRY_FACTOR)
 #: bodies meshed with a boundary-layer grid only (no Euler mesh)
 RANS_ONLY = ("flatplate",)
 #: [mesh.boundary_layer] keys a body's grid does not use (its wall-normal points come from the level)
-UNUSED_LAYER_KEYS = {"flatplate": ("growth", "layers")}
+UNUSED_LAYER_KEYS = {"flatplate": ("growth", "layers", "normals", "edge_scale"),
+                     "plate": ("normals", "edge_scale")}
 
 
 def body_length(body: str, p) -> float:
@@ -188,8 +189,12 @@ def _anf(p: anf.Params, level: str, bl: dict) -> None:
 
     heights = boundary_layer.layer_heights(bl["first_cell_height"], bl["growth"], bl["layers"])
     gmsh.option.setNumber("Geometry.ExtrudeReturnLateralEntities", 0)
+    inputs = bl["inputs"]
+    view = -1
+    if inputs.get("normals", "angle_weighted") == "angle_weighted":
+        view, _ = layer_normals.extrusion_view(walls, inputs.get("edge_scale", 1.0), h_fin)
     out = gmsh.model.geo.extrudeBoundaryLayer([(2, s) for s in walls], [1] * len(heights),
-                                              [float(h) for h in heights], True)
+                                              [float(h) for h in heights], True, False, view)
     tops = [out[i - 1][1] for i in range(1, len(out)) if out[i][0] == 3]
     layer_vols = [t for dim, t in out if dim == 3]
     inflow, outflow, lateral = _outer_cylinder(-p.upstream * d, (p.length + p.downstream) * d,
