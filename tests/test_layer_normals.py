@@ -92,3 +92,21 @@ def test_own_normals_untwist_the_fin_root_prisms_and_thin_the_layers_at_the_edge
     assert h["max"] == pytest.approx(target, rel=1e-6)
     assert 0.05 * target < h["min"] < 0.35 * target
     assert abs(h["median"] / target - 1) < 0.1
+
+
+def test_rans_anf_spec_meshes_wedge_fins_with_layers_closed_and_conforming(tmp_path):
+    """cases/anf-rans.toml (the user's RANS ANF: wedge fin leading edges, SA) builds its tiny
+    mesh: prism layers on every wall face, closed cells, conforming prisms and tets."""
+    from fosc.spec import load_spec
+    from fosc.study import Study, build_case_mesh
+
+    from test_mesh_bl import _assert_closed_and_valid
+
+    spec = load_spec("anf-rans")
+    assert spec.flow.model == "sa" and spec.body.params["fin_le_bevel_deg"] > 0
+    mesh = build_case_mesh(spec, Study(tmp_path))
+    meta = json.loads((mesh.directory / "mesh.json").read_text())
+    assert meta["kind"] == "rans" and mesh.symmetry_factor == 1.0
+    data = mesh_arrays(mesh)
+    _assert_closed_and_valid(data)
+    assert quality.first_cell_heights(data, "wall")["n_faces"] == mesh.stats["boundaries"]["wall"]

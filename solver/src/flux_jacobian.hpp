@@ -71,7 +71,11 @@ template <typename T>
 // pressure_outlet (model != euler): a subsonic outflow takes the interior state at the free-stream
 // pressure instead of the Riemann-invariant state, which in a boundary layer or wake leaving the
 // domain mixes the slow fluid's invariant with the free stream's and sucks the layer out (measured
-// on the laminar plate: Cp -0.08 at the outflow, cf 5-15 % high upstream of it).
+// on the laminar plate: Cp -0.08 at the outflow, cf 5-15 % high upstream of it). Only where the
+// interior flow is subsonic as a whole: on the lateral far field of a supersonic body the flow
+// runs along the boundary (normal Mach ~0, total Mach ~2) and its weak shocks cross it; p_inf
+// imposed behind them, switching on and off with the sign of the normal velocity, held the ANF
+// RANS tiny steady residual at 4e-2, 98.5 % of it in 10 such far-field cells (docs/rans.md).
 inline void farfield_ghost(const T* WL, const double* n, double vn, const double* Winf, double g, T* WR,
                            bool pressure_outlet = false) {
   using std::pow;
@@ -87,7 +91,8 @@ inline void farfield_ghost(const T* WL, const double* n, double vn, const double
     for (int k = 0; k < 5; ++k) WR[k] = Winf[k];
   } else if (value(qi) >= value(ci)) {
     for (int k = 0; k < 5; ++k) WR[k] = WL[k];
-  } else if (pressure_outlet && value(qi) > 0) {
+  } else if (pressure_outlet && value(qi) > 0 &&
+             value(WL[1] * WL[1] + WL[2] * WL[2] + WL[3] * WL[3]) < value(ci * ci)) {
     for (int k = 0; k < 4; ++k) WR[k] = WL[k];
     WR[4] = Winf[4];
   } else {

@@ -212,3 +212,22 @@ FOSC_TEST(roe_frozen_dissipation_reproduces_roe_flux) { test_roe_dissipation_mat
 FOSC_TEST(roe_frozen_jacobian_error_first_order_in_jump) { test_roe_jacobian_error_shrinks_with_jump(); }
 FOSC_TEST(boundary_ghost_jacobians_match_finite_differences) { test_ghost_jacobians(); }
 FOSC_TEST(boundary_face_jacobians_match_finite_differences) { test_boundary_face_jacobian(); }
+
+// The viscous models' pressure outlet (farfield_ghost(..., pressure_outlet = true)): the interior
+// state at p_inf where a subsonic flow leaves; where the flow leaves slowly across the boundary
+// but runs supersonic along it (the lateral far field of the ANF), the characteristic state, as
+// without the outlet (imposing p_inf there behind the nose's shock held the RANS ANF residual)
+FOSC_TEST(pressure_outlet_only_where_the_leaving_flow_is_subsonic) {
+  const double n[3] = {0.0, 1.0, 0.0};
+  const double slow[5] = {1.1, 60.0, 20.0, 0.0, 0.95e5};   // |u| 63 m/s < c 348 m/s, leaving
+  const double fast[5] = {1.1, 600.0, 20.0, 0.0, 1.05e5};  // |u| 600 m/s > c 366 m/s, leaving at 20 m/s
+  double a[5], b[5];
+  farfield_ghost(slow, n, 0.0, Winf, g, a, true);
+  FOSC_CHECK(a[0] == slow[0] && a[1] == slow[1] && a[2] == slow[2] && a[4] == Winf[4],
+             "subsonic outflow: interior state at the free-stream pressure");
+  farfield_ghost(fast, n, 0.0, Winf, g, a, true);
+  farfield_ghost(fast, n, 0.0, Winf, g, b, false);
+  bool same = true;
+  for (int k = 0; k < 5; ++k) same = same && a[k] == b[k];
+  FOSC_CHECK(same && std::fabs(a[4] - Winf[4]) > 1e3, "supersonic tangential outflow: the Riemann-invariant state");
+}
