@@ -71,15 +71,15 @@ def stack_scale(xyz: np.ndarray, crease: np.ndarray, edge_scale: float, length: 
     return edge_scale + (1.0 - edge_scale) * np.clip(dist / length, 0.0, 1.0)
 
 
-def extrusion_view(walls: list[int], edge_scale: float, length: float) -> tuple[int, dict]:
+def extrusion_view(walls: list[int], edge_scale: float, length: float) -> int:
     """Mesh the wall surfaces ``walls`` (2-D), build the extrusion vectors and return the index
-    of the gmsh vector view for ``extrudeBoundaryLayer(viewIndex=...)`` and a summary for
-    mesh.json; the 2-D mesh is cleared again."""
+    of the gmsh vector view for ``extrudeBoundaryLayer(viewIndex=...)``; the 2-D mesh is
+    cleared again."""
     import gmsh
 
     gmsh.model.mesh.generate(2)
     tags, coords, _ = gmsh.model.mesh.getNodes()
-    index = {int(t): i for i, t in enumerate(tags)}
+    tags = np.asarray(tags, dtype=np.int64)
     xyz = np.asarray(coords).reshape(-1, 3)
     tri = []
     for s in walls:
@@ -88,11 +88,10 @@ def extrusion_view(walls: list[int], edge_scale: float, length: float) -> tuple[
             if et != 2:  # 3-node triangles only: the walls are triangulated
                 raise RuntimeError(f"wall surface {s}: element type {et}, expected triangles")
             tri.append(np.asarray(nodes, dtype=np.int64).reshape(-1, 3))
-    tri_tags = np.concatenate(tri)
-    used = np.unique(tri_tags)
-    local = {int(t): i for i, t in enumerate(used)}
-    tris = np.vectorize(local.__getitem__)(tri_tags)
-    pts = xyz[[index[int(t)] for t in used]]
+    used, tris = np.unique(np.concatenate(tri), return_inverse=True)
+    tris = tris.reshape(-1, 3)
+    order = np.argsort(tags)
+    pts = xyz[order[np.searchsorted(tags[order], used)]]
     n, dev = node_normals(pts, tris)
     crease = dev > CREASE_DEG
     scale = stack_scale(pts, crease, edge_scale, length)
@@ -104,8 +103,4 @@ def extrusion_view(walls: list[int], edge_scale: float, length: float) -> tuple[
     data = np.concatenate([p[:, :, 0], p[:, :, 1], p[:, :, 2], v.reshape(-1, 9)], axis=1)
     view = gmsh.view.add("fosc layer extrusion vectors")
     gmsh.view.addListData(view, "VT", len(tris), data.ravel().tolist())
-    summary = {"normals": "angle-weighted (Thuermer and Wuethrich 1998)",
-               "crease_deg": CREASE_DEG, "crease_nodes": int(crease.sum()),
-               "edge_scale": edge_scale, "thinning_length": length,
-               "max_crease_angle_deg": float(dev.max())}
-    return gmsh.view.getIndex(view), summary
+    return gmsh.view.getIndex(view)

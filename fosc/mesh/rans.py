@@ -8,6 +8,9 @@ it is used for the plate (a 2-D mesh extruded one cell in y), where it also fans
 round the sharp leading and trailing edges.
 
 What fails, and what follows from it:
+- The extrusion directions are ours by default (fosc.mesh.layer_normals: angle-weighted node
+  normals, the stack thinned at creases); gmsh's own (``normals = "gmsh"``) lean onto the
+  finer-meshed face at corners and twist the prisms there.
 - gmsh's extrusion takes the averaged mesh normal at every node, also at nodes on the edge of
   the extruded surfaces; on the half models of the Euler meshes the layers then leave the
   symmetry plane y = 0 (and the cone's base plane), so the lateral faces are not planar and the
@@ -190,9 +193,9 @@ def _anf(p: anf.Params, level: str, bl: dict) -> None:
     heights = boundary_layer.layer_heights(bl["first_cell_height"], bl["growth"], bl["layers"])
     gmsh.option.setNumber("Geometry.ExtrudeReturnLateralEntities", 0)
     inputs = bl["inputs"]
-    view = -1
-    if inputs.get("normals", "angle_weighted") == "angle_weighted":
-        view, _ = layer_normals.extrusion_view(walls, inputs.get("edge_scale", 1.0), h_fin)
+    view = -1  # gmsh's own normals
+    if inputs["normals"] == "angle_weighted":
+        view = layer_normals.extrusion_view(walls, inputs["edge_scale"], h_fin)
     out = gmsh.model.geo.extrudeBoundaryLayer([(2, s) for s in walls], [1] * len(heights),
                                               [float(h) for h in heights], True, False, view)
     tops = [out[i - 1][1] for i in range(1, len(out)) if out[i][0] == 3]
