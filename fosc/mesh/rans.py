@@ -8,6 +8,9 @@ it is used for the plate (a 2-D mesh extruded one cell in y), where it also fans
 round the sharp leading and trailing edges.
 
 What fails, and what follows from it:
+- The extrusion directions are ours by default (fosc.mesh.layer_normals: angle-weighted node
+  normals, the stack thinned at creases); gmsh's own (``normals = "gmsh"``) lean onto the
+  finer-meshed face at corners and twist the prisms there.
 - gmsh's extrusion takes the averaged mesh normal at every node, also at nodes on the edge of
   the extruded surfaces; on the half models of the Euler meshes the layers then leave the
   symmetry plane y = 0 (and the cone's base plane), so the lateral faces are not planar and the
@@ -26,14 +29,15 @@ from __future__ import annotations
 
 import math
 
-from . import anf, boundary_layer
+from . import anf, boundary_layer, layer_normals
 
 SYMMETRY_FACTOR = {"anf": 1.0, "plate": 1.0, "flatplate": 1.0}
 BODIES = tuple(SYMMETRY_FACTOR)
 #: bodies meshed with a boundary-layer grid only (no Euler mesh)
 RANS_ONLY = ("flatplate",)
 #: [mesh.boundary_layer] keys a body's grid does not use (its wall-normal points come from the level)
-UNUSED_LAYER_KEYS = {"flatplate": ("growth", "layers")}
+UNUSED_LAYER_KEYS = {"flatplate": ("growth", "layers", "normals", "edge_scale"),
+                     "plate": ("normals", "edge_scale")}
 
 
 def body_length(body: str, p) -> float:
@@ -188,8 +192,12 @@ def _anf(p: anf.Params, level: str, bl: dict) -> None:
 
     heights = boundary_layer.layer_heights(bl["first_cell_height"], bl["growth"], bl["layers"])
     gmsh.option.setNumber("Geometry.ExtrudeReturnLateralEntities", 0)
+    inputs = bl["inputs"]
+    view = -1  # gmsh's own normals
+    if inputs["normals"] == "angle_weighted":
+        view = layer_normals.extrusion_view(walls, inputs["edge_scale"], h_fin)
     out = gmsh.model.geo.extrudeBoundaryLayer([(2, s) for s in walls], [1] * len(heights),
-                                              [float(h) for h in heights], True)
+                                              [float(h) for h in heights], True, False, view)
     tops = [out[i - 1][1] for i in range(1, len(out)) if out[i][0] == 3]
     layer_vols = [t for dim, t in out if dim == 3]
     inflow, outflow, lateral = _outer_cylinder(-p.upstream * d, (p.length + p.downstream) * d,
