@@ -362,3 +362,45 @@ def test_interrupted_sweep_starts_no_further_case_and_resumes(tmp_path, anf_tiny
     for name in ("pitch_a0", "flap_a0"):
         h = read_history(st / "results" / f"{name}.h5")
         assert h.complete and len(h.data) == 24, name
+
+
+def test_interrupted_lfd_run_says_so_and_resumes(tmp_path, anf_tiny_mesh, solver_available):
+    """`fosc run --method lfd` stopped by Ctrl-C in its steady start: exit 130, the LFD case says
+    interrupted (not running), and the same command again resumes the steady start from its
+    checkpoint and writes the record."""
+    import signal
+    import time
+
+    from conftest import seed_study_mesh
+    from fosc.history import read_history
+    from fosc.spec import resolve_case_path
+
+    text = resolve_case_path("smoke").read_text()
+    spec = tmp_path / "smoke-lfd.toml"  # a steady start long enough to be interrupted (~400 iterations)
+    spec.write_text(text.replace("steady_max_iter = 60\nsteady_tol = 1e-3",
+                                 "steady_max_iter = 400\nsteady_tol = 1e-12\nsteady_force_tol = 0.0"))
+    st = tmp_path / "st"
+    seed_study_mesh(st, anf_tiny_mesh)
+    cmd = [fosc_exe(), "run", "--case", str(spec), "--mode", "pitch", "--alpha", "0", "--method", "lfd",
+           "--threads", "1", "--study", str(st)]
+    case_dir = st / "cases" / "lfd_a0"
+    with open(tmp_path / "out1", "w") as out, open(tmp_path / "err1", "w") as err:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 120
+            while _rows(case_dir / "history.csv") < 20 and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.005)
+            assert proc.poll() is None, "fosc run ended before it could be interrupted"
+            proc.send_signal(signal.SIGINT)
+            rc = proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+    assert rc == 130, (tmp_path / "err1").read_text()
+    assert json.loads((case_dir / "case.json").read_text())["status"] == "interrupted"
+    assert not (st / "results" / "pitch_a0.h5").exists()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    assert "restart from checkpoint.bin: phase steady" in (case_dir / "solver.log").read_text()
+    assert json.loads((case_dir / "case.json").read_text())["status"] == "complete"
+    assert read_history(st / "results" / "pitch_a0.h5").attrs["method"] == "lfd"
