@@ -100,8 +100,9 @@ def report_lines(store: Store) -> list[str]:
                   "| mesh | steady start | GMRES iterations (pitch / plunge / flap) | Cm_alpha | damping sum | Cmq | "
                   "Cm_alphadot | wall [s] |", "|---|---|---|---|---|---|---|---|"]
         for v in lfd:
-            its = " / ".join(f"{m['gmres_iters']}" + (f" ({m['composed_from']})" if m["composed_from"] else "")
-                             for m in v["modes"].values())
+            its = " / ".join(f"{v['modes'][m]['gmres_iters']}" + (f" ({v['modes'][m]['composed_from']})"
+                                                                if v["modes"][m]["composed_from"] else "")
+                             for m in LFD_MODES)  # the store's JSON sorts the keys
             lines.append(f"| ANF {v['level']} | {v['steady_status']} after {v['steady_iterations']} | {its} | "
                          f"{v['Cm_alpha_pitch']:.3f} | {v['damping_sum']:.2f} | {v['Cmq']:.2f} | {v['Cm_alphadot']:.3f} | "
                          f"{v['cli_wall_s']:.0f} |")
