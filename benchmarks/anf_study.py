@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from common import REPO, FOSC, Store, describe_provenance, say, start_record
+from common import REPO, FOSC, Store, describe_provenance, machine_load, say, start_record
 
 from fosc.history import read_history
 from fosc.io import write_atomic
@@ -57,6 +57,7 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", default="2")
     ap.add_argument("--study", type=Path, default=None, help="study directory (default: study-anf-<level>)")
     ap.add_argument("--out", type=Path, default=None, help="default: docs/anf-study/<level>")
+    ap.add_argument("--note", default="", help="a sentence for the README (e.g. what the runs.json misses)")
     args = ap.parse_args(argv)
     study = (args.study or REPO / f"study-anf-{args.level}").resolve()
     args.out = args.out or REPO / "docs" / "anf-study" / args.level
@@ -84,7 +85,8 @@ def main(argv=None) -> int:
     store = Store(study / "runs.json")
     runs = store.get("runs", {}).get("runs", []) if store.get("runs") else []
     runs.append({"command": "fosc " + " ".join(sweep).replace(str(study), study.name), "sweep_exit": rc,
-                 "wall_s": round(wall, 1), "date": started["start"]["date"]})
+                 "wall_s": round(wall, 1), "date": started["start"]["date"],
+                 "provenance": {**started, "end": machine_load()}})
     store.put("runs", {"runs": runs}, started)
     case_s, rows = _case_seconds(study / "results")
 
@@ -102,7 +104,7 @@ def main(argv=None) -> int:
              f"once; the study may have been run in several invocations: runs.json).",
              f"Invocations: " + "; ".join(f"{r['date']}: {r['wall_s'] / 60:.1f} min (sweep exit {r['sweep_exit']})"
                                            for r in runs) + ".",
-             "", describe_provenance([store.get("runs")]), "",
+             "", describe_provenance([r for r in runs if "provenance" in r]), *([args.note] if args.note else []), "",
              "| case | method | steady start | run time [s] | note |", "|---|---|---|---:|---|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     write_atomic(tmp / "README.md", "\n".join(lines) + "\n")
