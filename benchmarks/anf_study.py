@@ -83,7 +83,7 @@ def main(argv=None) -> int:
         return rep.returncode
     study.mkdir(parents=True, exist_ok=True)
     store = Store(study / "runs.json")
-    runs = store.get("runs", {}).get("runs", []) if store.get("runs") else []
+    runs = store.get("runs", {}).get("runs", [])
     runs.append({"command": "fosc " + " ".join(sweep).replace(str(study), study.name), "sweep_exit": rc,
                  "wall_s": round(wall, 1), "date": started["start"]["date"],
                  "provenance": {**started, "end": machine_load()}})

@@ -155,14 +155,22 @@ def _plot_lfd_loops(f: CaseFit, h, out_dir: Path) -> Path:
     d = pd.DataFrame(kin.signals(t)).drop(columns="h")
     row = h.data.iloc[-1]
     dcm = np.real(complex(row["Cm_hat_re"], row["Cm_hat_im"]) * np.exp(1j * kin.omega * t))
+    return _plot_loops(f, d, dcm, [(np.ones(t.size, bool), dict(lw=1.2, color=MODE_STYLE[f.mode][0],
+                                                                  label="LFD: first harmonic"))],
+                       "loops of the linear (LFD) response", out_dir)
+
+
+def _plot_loops(f: CaseFit, data: pd.DataFrame, dcm: np.ndarray, curves, title: str, out_dir: Path) -> Path:
+    """`<case>_loops.png`: Cm - Cm0 against the mode's two regressors; curves: (mask, plot style)."""
     fig, axes = _pyplot().subplots(1, 2, figsize=(9, 3.8))
-    for ax, (label, x) in zip(axes, _case_regressors(f, d)):
-        ax.plot(x, dcm, lw=1.2, color=MODE_STYLE[f.mode][0], label="LFD: first harmonic")
+    for ax, (label, x) in zip(axes, _case_regressors(f, data)):
+        for sel, style in curves:
+            ax.plot(x[sel], dcm[sel], **style)
         ax.set(xlabel=label, ylabel="Cm - Cm0")
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(f"{f.case}: loops of the linear (LFD) response")
+    fig.suptitle(f"{f.case}: {title}")
     fig.tight_layout()
     return _save(fig, out_dir / f"{f.case}_loops.png")
 
@@ -201,19 +209,10 @@ def plot_case(f: CaseFit, out_dir: Path) -> list[Path]:
     out.append(_save(fig, out_dir / f"{f.case}_history.png"))
 
     sel = (t >= f.t_start - 1e-9 * f.period) & (t < f.t_end - 1e-9 * f.period)
-    regs = _case_regressors(f, d)
-    fig, axes = _pyplot().subplots(1, 2, figsize=(9, 3.8))
-    dcm = cm - f.coefficients["Cm0"]
-    for ax, (label, x) in zip(axes, regs):
-        ax.plot(x[~sel], dcm[~sel], color="0.75", lw=0.8, label="transient")
-        ax.plot(x[sel], dcm[sel], lw=1.2, color=MODE_STYLE[f.mode][0], label="fitted cycles")
-        ax.set(xlabel=label, ylabel="Cm - Cm0")
-        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(f"{f.case}: hysteresis loops")
-    fig.tight_layout()
-    out.append(_save(fig, out_dir / f"{f.case}_loops.png"))
+    out.append(_plot_loops(f, d, cm - f.coefficients["Cm0"],
+                           [(~sel, dict(color="0.75", lw=0.8, label="transient")),
+                            (sel, dict(lw=1.2, color=MODE_STYLE[f.mode][0], label="fitted cycles"))],
+                           "hysteresis loops", out_dir))
     return out
 
 
