@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import threading
 import time
@@ -57,6 +58,32 @@ def _proc_start(pid: int) -> tuple[int | None, str]:
         return None, ""
     rest = stat[stat.rindex(")") + 2:].split()  # fields after "pid (comm)"
     return int(rest[19]), rest[0]
+
+
+def signal_process(pid: int, start: int | None, sig: int) -> bool:
+    """Send sig to pid only if it still is the process that started at `start` (_proc_start);
+    True if sent. A recorded pid outlives its process and is handed out again when the pids
+    wrap (32768 here, threads count too), so a bare os.kill of an old record may hit anything.
+    Through a pidfd, the process checked is the process signalled."""
+    try:
+        fd = os.pidfd_open(pid)
+    except ProcessLookupError:
+        return False
+    except (AttributeError, OSError):  # no pidfd (not Linux >= 5.3): check, then signal
+        fd = None
+    try:
+        if not process_alive(pid, start):
+            return False
+        if fd is None:
+            os.kill(pid, sig)
+        else:
+            signal.pidfd_send_signal(fd, sig)
+        return True
+    except ProcessLookupError:
+        return False
+    finally:
+        if fd is not None:
+            os.close(fd)
 
 
 def process_alive(pid: int, start: int | None = None) -> bool:
@@ -154,6 +181,7 @@ class CaseLock:
         self.holder: LockRecord | None = None  # who had it when acquire gave up
         self.lost = threading.Event()
         self._held = False
+        self._outer: CaseLock | None = None
         self._mutex = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -170,6 +198,7 @@ class CaseLock:
             holder = self._try_once()
             if holder is None:
                 self._held = True
+                self._outer = getattr(_current, "lock", None)  # a group's lock around a case's
                 _current.lock = self
                 with _held_guard:
                     _held.add(self)
@@ -195,7 +224,7 @@ class CaseLock:
         with self._mutex:
             self._held = False
             if getattr(_current, "lock", None) is self:
-                _current.lock = None
+                _current.lock = self._outer
             with _held_guard:
                 _held.discard(self)
             # rename first, then look: never unlink a record that is not ours
@@ -360,6 +389,17 @@ def owner_name() -> str:
 def held_locks() -> list[CaseLock]:
     with _held_guard:
         return list(_held)
+
+
+def interrupt_solvers() -> int:
+    """SIGINT to the running solvers of the cases this process holds (they write their partial
+    histories and their runs release the locks); how many were signalled. A recorded solver
+    that has ended already is left alone (signal_process)."""
+    n = 0
+    for lock in held_locks():
+        for pid, start in list(lock.children):
+            n += signal_process(pid, start, signal.SIGINT)
+    return n
 
 
 def register_child(pid: int) -> None:

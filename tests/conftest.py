@@ -87,10 +87,11 @@ def mesh_arrays(r) -> dict:
     import gmsh
 
     from fosc.mesh import su2
+    from fosc.mesh._gmsh import initialize
 
     owner = not gmsh.isInitialized()
     if owner:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
+        initialize()
     gmsh.option.setNumber("General.Terminal", 0)
     try:
         gmsh.open(str(r.msh))

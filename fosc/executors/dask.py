@@ -12,7 +12,6 @@ the dead worker stale, takes it over and the bundled solver resumes from checkpo
 from __future__ import annotations
 
 import os
-import signal
 import threading
 import time
 import uuid
@@ -81,17 +80,9 @@ def _run_on_worker(task: CaseTask, sweep: str, attempt: int, registry: tuple[str
 def _interrupt_running() -> int:
     """On a worker: stop the solvers of the cases this worker process holds (Ctrl-C on the
     client); they write their partial histories and release their locks."""
-    from fosc.lock import held_locks
+    from fosc.lock import interrupt_solvers
 
-    n = 0
-    for lock in held_locks():
-        for pid, _start in lock.children:
-            try:
-                os.kill(pid, signal.SIGINT)
-                n += 1
-            except ProcessLookupError:
-                pass
-    return n
+    return interrupt_solvers()
 
 
 def _lost_worker(exc: BaseException) -> bool:

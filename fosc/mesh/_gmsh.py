@@ -2,19 +2,56 @@
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import signal
 
 import gmsh
 
 from ..names import BC_KINDS as MARKERS  # the physical groups are named after the boundary-condition kinds
 
+# Room for one `struct sigaction` (152 bytes with glibc on x86-64 and aarch64): the dispositions
+# are saved and put back as opaque bytes, so no C layout is written out here.
+_SIGACTION_BYTES = 512
+
+
+@contextlib.contextmanager
+def _signal_dispositions_kept():
+    """Put back every signal disposition of the process as it was before the block.
+
+    gmsh.initialize resets SIGPIPE, SIGTERM, SIGHUP, SIGSEGV, SIGFPE, ... to SIG_DFL (seen with
+    strace, gmsh 4.15), whatever the process had: SIGPIPE then no longer is the SIG_IGN Python
+    starts with, and a write to a socket whose peer just died (the in-process Dask scheduler of
+    a test session or of `--executor slurm`, sending to a SIGKILLed worker) kills the whole
+    process with SIGPIPE instead of raising BrokenPipeError; faulthandler's SIGSEGV handler is
+    gone as well. libc's sigaction, not the signal module: this runs in any thread, and Python's
+    own handlers are put back as they were."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    saved = {}
+    for sig in range(1, signal.NSIG):
+        old = ctypes.create_string_buffer(_SIGACTION_BYTES)
+        if libc.sigaction(sig, None, old) == 0:
+            saved[sig] = old
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            libc.sigaction(sig, old, None)  # fails only for SIGKILL/SIGSTOP, which nobody changed
+
+
+def initialize() -> None:
+    """gmsh.initialize without signal handlers (so that it works from any thread), leaving the
+    process's signal dispositions as they were."""
+    with _signal_dispositions_kept():
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
+
 
 @contextlib.contextmanager
 def session(name: str, threads: int = 0):
-    """A fresh gmsh model; initialises gmsh (without signal handlers, so it works from any
-    thread) if needed and finalises it again if we initialised it."""
+    """A fresh gmsh model; initialises gmsh (initialize()) if needed and finalises it again if
+    we initialised it."""
     owner = not gmsh.isInitialized()
     if owner:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
+        initialize()
     gmsh.model.add(name)
     try:
         gmsh.option.setNumber("General.Terminal", 0)

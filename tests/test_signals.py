@@ -1,0 +1,105 @@
+"""Signals: meshing leaves the process's signal dispositions as they were (gmsh.initialize resets
+them, which once let a SIGKILLed Dask worker take the test session down with SIGPIPE), and fosc
+signals a recorded process only while it is still that process (pids are reused)."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from fosc.lock import CaseLock, _proc_start, interrupt_solvers, signal_process
+
+# Run in a fresh interpreter: this test session has meshed already, so a reset disposition
+# would show here whether or not this test's own meshing reset it.
+MESH_THEN = textwrap.dedent("""
+    import faulthandler, os, signal, sys
+    from pathlib import Path
+
+    import fosc.solver_adapters
+    from fosc.case import build_case_mesh
+    from fosc.layout import Study
+    from fosc.spec import apply_overrides, load_spec
+
+    def dispositions():  # the kernel's view, not the signal module's cache
+        status = dict(line.split(":\\t") for line in open("/proc/self/status").read().splitlines()
+                      if line.startswith(("SigIgn", "SigCgt")))
+        return {k: int(v, 16) & 0x7FFFFFFF for k, v in status.items()}  # signals 1-31: libc uses 32+
+
+    faulthandler.enable()  # as pytest does: handlers for SIGSEGV, SIGFPE, SIGBUS, SIGILL, SIGABRT
+    before = dispositions()
+    mesh = build_case_mesh(apply_overrides(load_spec("plate"), level="tiny"), Study(Path(sys.argv[1])))
+    assert not mesh.cached and mesh.n_cells > 0
+    print("same dispositions:", dispositions() == before, before, dispositions(), flush=True)
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        os.write(w, b"to nobody")  # what a Dask scheduler does to the socket of a killed worker
+    except BrokenPipeError:
+        print("BrokenPipeError", flush=True)
+""")
+
+
+@pytest.fixture(scope="module")
+def after_meshing(tmp_path_factory):
+    """A fresh Python that builds a real gmsh mesh (plate, tiny), then reports its signal
+    dispositions and writes to a pipe nobody reads."""
+    study = tmp_path_factory.mktemp("mesh-signals")
+    return subprocess.run([sys.executable, "-c", MESH_THEN, str(study)], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_a_process_that_meshed_gets_broken_pipe_errors_instead_of_being_killed(after_meshing):
+    p = after_meshing
+    assert p.returncode != -signal.SIGPIPE, "killed by SIGPIPE: meshing reset SIGPIPE to SIG_DFL"
+    assert p.returncode == 0, p.stderr
+    assert "BrokenPipeError" in p.stdout
+
+
+def test_meshing_keeps_the_signal_dispositions_and_handlers_of_the_process(after_meshing):
+    assert "same dispositions: True" in after_meshing.stdout, after_meshing.stdout + after_meshing.stderr
+
+
+def _sleeper():
+    p = subprocess.Popen(["sleep", "60"])
+    start = _proc_start(p.pid)[0]
+    assert start is not None
+    return p, start
+
+
+def test_a_pid_whose_start_time_differs_from_the_record_is_not_signalled():
+    """The same number, another start time: what a recorded pid looks like once the process has
+    ended and the number was given to a new one."""
+    p, start = _sleeper()
+    try:
+        assert not signal_process(p.pid, start + 1, signal.SIGTERM)
+        assert p.poll() is None
+        assert signal_process(p.pid, start, signal.SIGTERM)
+        assert p.wait(timeout=10) == -signal.SIGTERM
+        assert not signal_process(p.pid, start, signal.SIGTERM)  # ended and reaped
+    finally:
+        p.kill()
+        p.wait()
+
+
+def test_interrupting_the_held_cases_signals_only_their_running_solvers(tmp_path):
+    """Ctrl-C of a Dask sweep (each worker calls interrupt_solvers): the live solver of a held
+    case gets SIGINT; a recorded solver pid now owned by another process (same pid, other start
+    time) is left alone."""
+    running, start = _sleeper()
+    stranger, stranger_start = _sleeper()
+    lock = CaseLock(tmp_path / "case")
+    assert lock.acquire(wait=0)
+    try:
+        lock.add_child(running.pid)
+        lock.children.append((stranger.pid, stranger_start - 1))  # an ended solver's reused pid
+        assert interrupt_solvers() == 1
+        assert running.wait(timeout=10) == -signal.SIGINT
+        assert stranger.poll() is None
+    finally:
+        lock.release()
+        for p in (running, stranger):
+            p.kill()
+            p.wait()
