@@ -29,7 +29,14 @@ export SLURM_CONF="$conf"
 
 die() { echo "slurm-local: $*" >&2; exit 1; }
 
-alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
+# A pid file names one of our processes only while that pid runs with this state directory on
+# its command line: a daemon that died leaves its pid file, and its number may since have gone
+# to another process (pids wrap at 32768), which must not be "alive" here, nor be killed by stop.
+alive() {
+  local pid cmd
+  [ -f "$1" ] && pid=$(cat "$1") && [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null &&
+    cmd=$(tr '\0' ' ' <"/proc/$pid/cmdline" 2>/dev/null) && [[ "$cmd" == *"$dir"* ]]
+}
 
 free_port() {
   python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
@@ -113,8 +120,12 @@ start() {
 watch_owner() {
   local owner=${FOSC_SLURM_OWNER_PID:-}
   [ -n "$owner" ] || return 0
-  # detached, output closed: the caller's pipes must not wait for it
-  setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 1; done; "$2" stop "$3"' _ \
+  # detached, output closed: the caller's pipes must not wait for it. The owner is known by its
+  # pid and start time (field 22 of /proc/PID/stat): a reused pid is another process, not the owner.
+  setsid bash -c 'started() { local s; s=$(cat "/proc/$1/stat" 2>/dev/null) || return 0; s=${s##*) }
+      set -- $s; echo "${20}"; }
+    t0=$(started "$1")
+    while [ -n "$t0" ] && [ "$(started "$1")" = "$t0" ]; do sleep 1; done; "$2" stop "$3"' _ \
     "$owner" "$(readlink -f "$0")" "$dir" </dev/null >/dev/null 2>&1 &
   echo $! >"$dir/watcher.pid"
 }
@@ -131,7 +142,13 @@ stop() {
     fi
     rm -f "$pidfile"
   done
-  if alive "$dir/watcher.pid" && [ "$(cat "$dir/watcher.pid")" != "$PPID" ]; then kill "$(cat "$dir/watcher.pid")"; fi
+  # not when the watcher itself runs this stop: as the last command of its `bash -c` it is
+  # exec'ed in the watcher's own process ($$), else it is the watcher's child ($PPID)
+  local watcher
+  if alive "$dir/watcher.pid"; then
+    watcher=$(cat "$dir/watcher.pid")
+    [ "$watcher" = "$$" ] || [ "$watcher" = "$PPID" ] || kill "$watcher"
+  fi
   rm -f "$dir/watcher.pid"
   echo "slurm-local: stopped ($dir)"
 }

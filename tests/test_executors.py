@@ -17,7 +17,7 @@ import pytest
 
 from conftest import seed_study_mesh
 from fosc.executors import CaseTask, get_executor
-from fosc.lock import LOCK_NAME, read_record
+from fosc.lock import LOCK_NAME, read_record, signal_process
 from fosc.spec import apply_overrides, load_spec
 from fosc.study import plan_sweep
 from fosc.sweep import SweepObserver
@@ -103,6 +103,28 @@ def local_and_dask_at_once(sweep, dask_address):
     return outs, recs
 
 
+def kill_dask_owner(case_dir: Path) -> int | None:
+    """SIGKILL the Dask worker process (not its solver) that holds case_dir's lock: its pid, or
+    None if no worker of this session's LocalCluster (a child of this process) holds it. The
+    record's pid is signalled only while it is the process that wrote the record
+    (signal_process): never a reused pid."""
+    import psutil
+
+    owner = read_record(case_dir / LOCK_NAME)
+    if owner is None or "dask worker" not in owner.owner:
+        return None
+    status = dict(ln.split(":\t") for ln in Path("/proc/self/status").read_text().splitlines() if ":\t" in ln)
+    handled = int(status["SigIgn"], 16) | int(status["SigCgt"], 16)
+    # else the scheduler in this process, writing to the killed worker's socket, ends the session
+    assert handled >> (signal.SIGPIPE - 1) & 1, "SIGPIPE is at SIG_DFL here: something reset it (tests/test_signals.py)"
+    try:
+        if psutil.Process(owner.pid).ppid() != os.getpid():
+            return None
+    except psutil.NoSuchProcess:
+        return None
+    return owner.pid if signal_process(owner.pid, owner.pid_start, signal.SIGKILL) else None
+
+
 @pytest.fixture(scope="module")
 def local_reference(tmp_path_factory, anf_tiny_mesh):
     """The same cases through --executor local with one solver thread (as each Dask worker
@@ -167,10 +189,9 @@ def test_a_worker_killed_mid_case_is_retried_from_its_checkpoint(tmp_path, anf_t
     while time.monotonic() < deadline and not killed:
         hist = victim / "history.csv"
         if (victim / "checkpoint.bin").exists() and hist.exists() and len(hist.read_text().splitlines()) > 8:
-            owner = read_record(victim / LOCK_NAME)
-            if owner is not None and "dask worker" in owner.owner:
-                os.kill(owner.pid, signal.SIGKILL)  # the worker process, not the solver
-                killed["pid"] = owner.pid
+            pid = kill_dask_owner(victim)
+            if pid is not None:
+                killed["pid"] = pid
         time.sleep(0.05)
     runner.join(300)
     assert killed, "the case finished before a checkpoint could be caught"
@@ -576,10 +597,9 @@ def test_a_worker_killed_mid_lfd_group_is_retried_and_completes_it(tmp_path, anf
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not killed and runner.is_alive():
         if (victim / "lfd_result.csv.tmp").exists():  # the solver's linear solves are running
-            owner = read_record(victim / LOCK_NAME)
-            if owner is not None and "dask worker" in owner.owner:
-                os.kill(owner.pid, signal.SIGKILL)  # the worker process, not the solver
-                killed["pid"] = owner.pid
+            pid = kill_dask_owner(victim)
+            if pid is not None:
+                killed["pid"] = pid
         time.sleep(0.02)
     runner.join(300)
     assert killed, "the group finished before its linear solve could be caught"
