@@ -103,3 +103,27 @@ def test_interrupting_the_held_cases_signals_only_their_running_solvers(tmp_path
         for p in (running, stranger):
             p.kill()
             p.wait()
+
+
+def test_a_solver_started_after_a_nested_case_lock_is_released_belongs_to_the_outer_lock(tmp_path):
+    """An LFD group's lock held around a mode's own case lock (auto's fallback): a solver
+    started after the inner lock is released is tied to the group's lock, so Ctrl-C reaches it
+    and the group stays locked while it runs."""
+    from fosc.lock import register_child
+
+    group, case = CaseLock(tmp_path / "lfd_a0"), CaseLock(tmp_path / "pitch_a0")
+    assert group.acquire(wait=0)
+    try:
+        assert case.acquire(wait=0)
+        case.release()
+        solver, start = _sleeper()
+        try:
+            register_child(solver.pid)
+            assert group.children == [(solver.pid, start)]
+            assert interrupt_solvers() == 1
+            assert solver.wait(timeout=10) == -signal.SIGINT
+        finally:
+            solver.kill()
+            solver.wait()
+    finally:
+        group.release()
