@@ -67,7 +67,8 @@ class BundledSettings(BaseModel):
     first_order_drop: float = Field(
         1e-2, gt=0, le=1, description="steady: ... or until the residual has dropped by this factor")
     limiter_freeze: float = Field(
-        1e-2, ge=0, lt=1, description="steady: freeze the limiter once the residual has dropped by this factor (0 = never)")
+        1e-2, ge=0, lt=1, description="steady: freeze the limiter once the residual has dropped by this factor (0 = never; "
+        "an LU-SGS start also freezes it where the residual stalls first, see steady_stall_window)")
     limiter_freeze_iter: int = Field(0, ge=0, description="steady: freeze the limiter at this iteration (0 = never)")
     steady_solver: Literal["auto", "lusgs", "newton"] = Field(
         "auto", description="steady: LU-SGS throughout, or LU-SGS start then (limiter frozen) Newton-GMRES once the "
@@ -77,9 +78,10 @@ class BundledSettings(BaseModel):
     newton_switch_drop: float = Field(
         1e-2, ge=0, lt=1, description="steady newton: switch once the residual has dropped by this factor (0 = on a stall only)")
     steady_stall_window: int = Field(
-        50, ge=2, description="steady newton: ... or once the residual fell by less than steady_stall_drop over this many "
-        "second-order iterations")
-    steady_stall_drop: float = Field(0.1, ge=0, lt=1, description="steady newton: see steady_stall_window (0 = no stall test)")
+        50, ge=2, description="steady: the second-order residual has stalled when it fell by less than steady_stall_drop "
+        "over this many iterations; then newton switches (... or once stalled), and an LU-SGS start freezes the limiter "
+        "(the stall is its chatter: ANF medium alpha 0 then settles in 298 iterations instead of running to 800, docs/solver.md)")
+    steady_stall_drop: float = Field(0.1, ge=0, lt=1, description="steady: see steady_stall_window (0 = no stall test)")
     newton_cfl_start: float = Field(
         100.0, gt=0, description="steady newton: pseudo-time CFL at the switch, growing as res_switch / res (SER) ...")
     newton_cfl_max: float = Field(

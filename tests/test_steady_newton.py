@@ -100,3 +100,63 @@ def test_restart_across_the_newton_switch_is_bit_for_bit(tmp_path, mesh_cache):
     assert switch < step < 130, (switch, step)
     cols = ["step", "Cm", "CN", "CA", "res_final"]
     pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
+
+
+# --- the LU-SGS start: a stalled second-order residual freezes the limiter -----------------------
+# (steady_solver = lusgs; the stall test is the Newton switch's, steady_monitor.hpp residual_stalled)
+STALL = {"steady_solver": "lusgs", "limiter_freeze": 0.0, "steady_stall_window": 10, "steady_stall_drop": 0.9}
+
+
+def _iteration_of(log: str, text: str) -> int:
+    return int(log.split(text)[0].rsplit("iteration ", 1)[1].split(":")[0])
+
+
+def test_a_stalled_lusgs_start_freezes_the_limiter_where_it_stalls(tmp_path, mesh_cache):
+    """Drop criterion off (limiter_freeze = 0) and the stall test made strict (less than a 90 %
+    fall over 10 iterations), so that it fires on the plate: the limiter is frozen at the first
+    stalled iteration (re-checked from history.csv), once, and the start still converges. Without
+    the stall test (steady_stall_drop = 0) the limiter is never frozen."""
+    _, raw, log = _steady(tmp_path, mesh_cache, "stall", **STALL)
+    assert log.count("limiter frozen") == 1 and "limiter frozen (residual stalled over steady_stall_window" in log
+    assert "Newton-GMRES" not in log and raw.attrs["steady_status"] == "converged"
+    h = pd.read_csv(tmp_path / "stall" / "cases" / "steady_a2" / "history.csv").set_index("step").res_final
+    frozen, second = _iteration_of(log, ": limiter frozen"), _iteration_of(log, ": second order from here")
+
+    def stalled(s):  # residual_stalled, window 10 (11 values), second-order rows only
+        return s - 10 >= second and min(h[s], h[s - 1]) > 0.1 * min(h[s - 10], h[s - 9])
+
+    assert stalled(frozen) and not any(stalled(s) for s in range(second, frozen))
+    _, _, never = _steady(tmp_path, mesh_cache, "never", **{**STALL, "steady_stall_drop": 0.0})
+    assert "limiter frozen" not in never
+
+
+def test_restart_before_the_stall_freeze_is_bit_for_bit(tmp_path, mesh_cache):
+    """Killed after a checkpoint between the start of second order and the stall freeze, restarted:
+    the stall window is replayed from history.csv, so the limiter is frozen at the same iteration
+    and the history equals the uninterrupted run's to the last bit."""
+    settings = {**TO_RESIDUAL, **STALL, "steady_tol": 1e-10, "checkpoint_every": 2}
+    adapter = get_adapter("bundled")
+    _, job = real_job("plate", "steady", 2.0, tmp_path / "a", mesh_cache, level="tiny")
+    job.solver_settings = {**job.solver_settings, **settings}
+    full = adapter.run(job).data
+    full_log = (job.case_dir / "solver.log").read_text()
+    frozen, second = _iteration_of(full_log, ": limiter frozen"), _iteration_of(full_log, ": second order from here")
+    assert frozen - second >= 10, (second, frozen)
+
+    _, job2 = real_job("plate", "steady", 2.0, tmp_path / "b", mesh_cache, level="tiny")
+    job2.solver_settings = dict(job.solver_settings)
+    adapter.prepare(job2)
+    proc = subprocess.Popen([str(solver_binary()), "solver.cfg"], cwd=job2.case_dir, stdout=subprocess.PIPE, text=True)
+    for line in proc.stdout:
+        if line.startswith("PROGRESS") and int(line.split()[1]) >= frozen - 2:
+            proc.kill()
+            break
+    assert proc.wait() != 0
+    adapter.prepare(job2)
+    resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
+    log = (job2.case_dir / "solver.log").read_text()
+    step = int(re.search(r"restart from checkpoint.bin: phase steady, step (\d+)", log).group(1))
+    assert second < step < frozen, (second, step, frozen)
+    assert _iteration_of(log, ": limiter frozen") == frozen
+    cols = ["step", "Cm", "CN", "CA", "res_final"]
+    pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)

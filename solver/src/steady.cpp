@@ -81,6 +81,12 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   // LU-SGS until the second-order residual has dropped by newton_switch_drop or stalled, then
   // the limiter frozen and Newton-GMRES. The stage goes into the checkpoint.
   const bool newton_cfg = cfg.steady_solver == 1 && cfg.linear_solver == 0;
+  // LU-SGS start (steady_solver = lusgs, linear_solver = lusgs): a second-order residual that
+  // stalls before limiter_freeze is reached freezes the limiter there. The stall is the limiter's
+  // chatter; frozen, LU-SGS goes on converging. ANF medium alpha 0: stalled at 2e-2 of the first
+  // from ~175 and ran to steady_max_iter (800, unsteady); frozen at the stall (208) the forces
+  // settled at 298 (docs/solver.md "Steady start")
+  const bool stall_freeze = !newton_cfg && cfg.linear_solver == 0 && cfg.order == 2 && cfg.limiter;
   SteadyStage st;
   const int stall_keep = cfg.steady_stall_window + 1;
   std::deque<double> rwin;  // residuals of the last stall_keep second-order iterations (LU-SGS stage)
@@ -89,7 +95,8 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     st.second_iter = restart->second_iter;
     st.res_switch = restart->res_switch;
   }
-  if (restart) replay_history(hist_path, it0, mon, newton_cfg && !st.newton ? st.second_iter : 0, stall_keep, rwin);
+  const bool stall_watch = (newton_cfg && !st.newton) || (stall_freeze && !(restart && restart->frozen));
+  if (restart) replay_history(hist_path, it0, mon, stall_watch ? st.second_iter : 0, stall_keep, rwin);
   if (restart && restart->frozen) {
     S.Psi = restart->Psi;
     S.limiter_frozen = true;
@@ -136,6 +143,15 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
          (cfg.limiter_freeze_iter > 0 && it >= cfg.limiter_freeze_iter))) {
       S.limiter_frozen = true;
       std::printf("iteration %d: limiter frozen (residual %.3e of the first)\n", it, res / res0);
+    }
+    if (stall_freeze && second_started && !S.limiter_frozen) {
+      rwin.push_back(res);
+      while ((int)rwin.size() > stall_keep) rwin.pop_front();
+      if (residual_stalled(rwin, stall_keep, cfg.steady_stall_drop)) {
+        S.limiter_frozen = true;
+        std::printf("iteration %d: limiter frozen (residual stalled over steady_stall_window, %.3e of the first)\n", it,
+                    res / res0);
+      }
     }
     if (newton_cfg && !st.newton && second_started) {
       rwin.push_back(res);
@@ -204,7 +220,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
       cflc[c] = S.damp[c] ? std::max(cfg.cfl_floor, 0.5 * cflc[c]) : cflc[c] * cfg.cfl_growth;
     if (it % cfg.checkpoint_every == 0 || it == cfg.steady_max_iter)
       write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0,
-                                                             newton_cfg ? &st : nullptr));
+                                                             newton_cfg || stall_freeze ? &st : nullptr));
   }
   if (it > cfg.steady_max_iter) it = cfg.steady_max_iter;
   double el = now() - tstart;
