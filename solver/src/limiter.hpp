@@ -63,7 +63,7 @@ constexpr double deficit_width = 0.05;  // P and S are exact beyond this width
 inline double positive_part(double x, double w) {
   if (x <= 0) return 0.0;
   if (x >= w) return x;
-  double t = x / w;
+  double t = x * (1.0 / w);  // w is a constant where it is called: one multiplication, no division
   return w * t * t * t * (6.0 + t * (-8.0 + 3.0 * t));
 }
 
@@ -90,40 +90,39 @@ inline double soft_abs(double u) {
 // has ~67 cells on the ANF meshes: a log-sum-exp made the residual several times dearer).
 // It lies above the true max by 3/16 s per near-tie, by s at most: a member at or below the max D
 // keeps m <= D + s, since soft_abs <= 1 inside the band.
-// one step of it: the running value m and the next member d (is = 1 / s); branch-free, so the
-// per-cell loop vectorises over the 5 variables
-inline double soft_max_step(double m, double d, double s, double is) {
-  double u = (d - m) * is, a = std::fabs(u), u2 = u * u;
-  double q = a >= 1.0 ? a : 0.375 + u2 * (0.75 - 0.125 * u2);
-  return 0.5 * (m + d + s * q);
+// One step of it: the running value m and the next member d (is = 1 / s, s16 = s / 16), written
+// as max(m, d) + s16 t^3 (4 - t), t = max(0, 1 - |d - m| / s) (the same function: soft_abs(u) - |u|
+// = (1 - |u|)^3 (3 + |u|) / 8 inside the band), 9 operations and exactly max(m, d) outside the
+// band; branch-free, so the per-cell loop vectorises over the variables.
+inline double soft_max_step(double m, double d, double is, double s16) {
+  double t = std::max(0.0, 1.0 - std::fabs(d - m) * is);
+  return std::max(m, d) + (t * t) * (t * (s16 * (4.0 - t)));
 }
 
 struct SoftMax {
-  double s, is, m = 0.0;  // the member 0 (the cell itself)
-  explicit SoftMax(double scale) : s(scale), is(1.0 / scale) {}
-  void add(double d) { m = soft_max_step(m, d, s, is); }
+  double is, s16, m = 0.0;  // the member 0 (the cell itself)
+  explicit SoftMax(double scale) : is(1.0 / scale), s16(scale / 16.0) {}
+  void add(double d) { m = soft_max_step(m, d, is, s16); }
   double value() const { return m; }
 };
 
-// the limiter of one variable of one cell: neighbour differences first, then the face differences
+// the limiter of one variable of one cell, given its soft extremes (SoftMax over the neighbour
+// differences and over their negatives; residual.cpp: the same on 5 variables at once), then the
+// face differences
 struct Differentiable {
-  double eps, eps2;
-  SoftMax up, down;  // down: the max of the negated differences
+  double eps, eps2, isign;  // isign = 1 / (sign_band eps): a multiplication per face, not a division
   double norm4 = 0.0, dmax = 0.0, dmin = 0.0;
-  explicit Differentiable(double e2) : eps(std::sqrt(e2)), eps2(e2), up(extreme_scale * eps), down(extreme_scale * eps) {}
-  void neighbour(double d) {
-    up.add(d);
-    down.add(-d);
-  }
-  void faces_begin() { faces_begin(up.value(), -down.value()); }
-  // the soft extremes computed elsewhere (residual.cpp: soft_max_step over the stencil)
+  explicit Differentiable(double e2) : Differentiable(std::sqrt(e2), e2) {}
+  // e = sqrt(e2) where the caller has it (residual.cpp: one sqrt per cell, not one per variable)
+  Differentiable(double e, double e2) : eps(e), eps2(e2), isign(1.0 / (sign_band * e)) {}
+  double extreme_width() const { return extreme_scale * eps; }  // s of the soft extremes
   void faces_begin(double soft_max, double soft_min) {
     dmax = soft_max;
     dmin = soft_min;
   }
   // d2: the unlimited extrapolated difference to one face
   void face(double d2) {
-    double w = step(d2 / (sign_band * eps));
+    double w = step(d2 * isign);
     double phi;
     if (w >= 1.0) phi = venkat_phi(dmax, d2, eps2);
     else if (w <= 0.0) phi = venkat_phi(dmin, d2, eps2);
@@ -132,7 +131,8 @@ struct Differentiable {
     double x2 = x * x;
     norm4 += x2 * x2;
   }
-  double psi() const { return positive_part(1.0 - std::sqrt(std::sqrt(norm4)), deficit_width); }
+  // no limiting face: exactly 1 (= the formula at norm4 = 0) without the two square roots
+  double psi() const { return norm4 == 0.0 ? 1.0 : positive_part(1.0 - std::sqrt(std::sqrt(norm4)), deficit_width); }
 };
 
 }  // namespace smooth_limiter

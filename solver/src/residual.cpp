@@ -61,6 +61,8 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
   const double* xcp = m.xc.data();
   const double* hdx = m.hf_dx.data();
   const double* r2 = ref2.data();
+  double sr2[5];  // the limiter's reference scales: the differentiable limiter's eps is hk^1.5 sr2
+  for (int k = 0; k < 5; ++k) sr2[k] = std::sqrt(r2[k]);
   // face f at this frame: inertial normal and grid speed (kept for the implicit sweeps)
   auto face_motion = [&](int f, double* ni, double& vn) {
     const double* nb = &m.fn[3 * f];
@@ -127,12 +129,18 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
         // differentiable limiter: soft extremes (limiter.hpp) in the same pass as mn/mx
         const bool soft = lim_smooth && !frozen;
         const double hk = kfac * m.hcell[c], e3 = hk * hk * hk;
-        double up[5] = {0, 0, 0, 0, 0}, dn[5] = {0, 0, 0, 0, 0}, sw[5] = {1, 1, 1, 1, 1}, isw[5] = {1, 1, 1, 1, 1};
-        if (soft)
+        // eps per variable (one sqrt per cell), 1 / s and s / 16 of the soft extremes
+        double up[5] = {0, 0, 0, 0, 0}, dn[5] = {0, 0, 0, 0, 0};
+        double eps[5] = {1, 1, 1, 1, 1}, isw[5] = {1, 1, 1, 1, 1}, s16[5] = {1, 1, 1, 1, 1};
+        if (soft) {
+          const double h15 = hk * std::sqrt(hk);
           for (int k = 0; k < 5; ++k) {
-            sw[k] = smooth_limiter::extreme_scale * std::sqrt(e3 * r2[k]);
-            isw[k] = 1.0 / sw[k];
+            eps[k] = h15 * sr2[k];
+            double sw = smooth_limiter::extreme_scale * eps[k];
+            isw[k] = 1.0 / sw;
+            s16[k] = sw * (1.0 / 16.0);
           }
+        }
         if (use_ls) {
           // weighted least squares: g = Minv sum_j (dx_j / |dx_j|^2) (phi_j - phi_c)
           const double* xi = xcp + 3 * c;
@@ -152,8 +160,8 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
               mn[k] = std::min(mn[k], d);
               mx[k] = std::max(mx[k], d);
               if constexpr (decltype(soft_c)::value) {
-                up[k] = smooth_limiter::soft_max_step(up[k], d, sw[k], isw[k]);
-                dn[k] = smooth_limiter::soft_max_step(dn[k], -d, sw[k], isw[k]);
+                up[k] = smooth_limiter::soft_max_step(up[k], d, isw[k], s16[k]);
+                dn[k] = smooth_limiter::soft_max_step(dn[k], -d, isw[k], s16[k]);
               }
             }
           };
@@ -191,8 +199,8 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
                 mn[k] = std::min(mn[k], d);
                 mx[k] = std::max(mx[k], d);
                 if constexpr (decltype(soft_c)::value) {
-                  up[k] = smooth_limiter::soft_max_step(up[k], d, sw[k], isw[k]);
-                  dn[k] = smooth_limiter::soft_max_step(dn[k], -d, sw[k], isw[k]);
+                  up[k] = smooth_limiter::soft_max_step(up[k], d, isw[k], s16[k]);
+                  dn[k] = smooth_limiter::soft_max_step(dn[k], -d, isw[k], s16[k]);
                 }
               }
             }
@@ -214,9 +222,9 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
           if (lim_smooth) {
             // limiter.hpp: the soft extremes (above), then the faces
             smooth_limiter::Differentiable sl[5] = {
-                smooth_limiter::Differentiable(e3 * r2[0]), smooth_limiter::Differentiable(e3 * r2[1]),
-                smooth_limiter::Differentiable(e3 * r2[2]), smooth_limiter::Differentiable(e3 * r2[3]),
-                smooth_limiter::Differentiable(e3 * r2[4])};
+                smooth_limiter::Differentiable(eps[0], e3 * r2[0]), smooth_limiter::Differentiable(eps[1], e3 * r2[1]),
+                smooth_limiter::Differentiable(eps[2], e3 * r2[2]), smooth_limiter::Differentiable(eps[3], e3 * r2[3]),
+                smooth_limiter::Differentiable(eps[4], e3 * r2[4])};
             for (int k = 0; k < 5; ++k) sl[k].faces_begin(up[k], -dn[k]);
             for (int h = h0; h < h1; ++h) {
               const double* dx = hdx + 3 * h;

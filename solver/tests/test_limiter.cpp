@@ -28,8 +28,9 @@ double psi_venkatakrishnan(const Stencil& s) {
 
 double psi_differentiable(const Stencil& s) {
   smooth_limiter::Differentiable L(s.eps2);
-  for (double d : s.d) L.neighbour(d);
-  L.faces_begin();
+  smooth_limiter::SoftMax up(L.extreme_width()), down(L.extreme_width());
+  for (double d : s.d) up.add(d), down.add(-d);
+  L.faces_begin(up.value(), -down.value());
   for (double d2 : s.d2) L.face(d2);
   return L.psi();
 }
@@ -75,6 +76,30 @@ FOSC_TEST(differentiable_limiter_central_differences_converge_at_second_order) {
     FOSC_CHECK(std::fabs(gap_v) > 0.02, "Venkatakrishnan's kink is not at the tie (gap " << gap_v << ")");
     FOSC_CHECK_LE(std::fabs(gap_d), 30 * h, "one-sided slope gap of the differentiable limiter");
   }
+}
+
+FOSC_TEST(soft_max_step_is_the_soft_abs_average_and_exact_outside_its_band) {
+  // the step as the solver evaluates it (max + s/16 t^3 (4 - t)) is the defining form
+  // (m + d + s soft_abs((d - m) / s)) / 2 to round-off, symmetric, and bit for bit max(m, d)
+  // once the two are s apart
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  double worst = 0;
+  int outside = 0;
+  for (int i = 0; i < 100000; ++i) {
+    double s = std::pow(10.0, u(rng)), m = u(rng) * s, d = u(rng) * s;
+    double v = smooth_limiter::soft_max_step(m, d, 1.0 / s, s / 16.0);
+    double ref = 0.5 * (m + d + s * smooth_limiter::soft_abs((d - m) / s));
+    worst = std::max(worst, std::fabs(v - ref) / s);
+    FOSC_CHECK(v == smooth_limiter::soft_max_step(d, m, 1.0 / s, s / 16.0), "not symmetric at m " << m << ", d " << d);
+    if (std::fabs(d - m) >= s) {
+      ++outside;
+      FOSC_CHECK(v == std::max(m, d), "not the exact max outside the band: " << v - std::max(m, d));
+    }
+  }
+  std::printf("        max |step - defining form| / s: %.2e (%d of 100000 outside the band)\n", worst, outside);
+  FOSC_CHECK_LE(worst, 1e-14, "step against its defining form, relative to s");
+  FOSC_CHECK(outside > 10000 && outside < 90000, "the samples do not cover both sides of the band");
 }
 
 FOSC_TEST(limited_face_values_stay_in_the_neighbour_range_up_to_the_smoothing) {
