@@ -19,7 +19,7 @@
 //    A soft max from below (never wider than the hard range) was tried: on the ANF coarse at
 //    alpha 10 its LFD solve stalled at 3e-3 (600 GMRES iterations; this one: 192 to 1e-5), the
 //    reason not found (docs/lfd.md "A differentiable limiter").
-//  - the sign of d2: phi(max, d2) and phi(min, d2) blended by a C2 step over |d2| < eps / 2, where
+//  - the sign of d2: phi(max, d2) and phi(min, d2) blended by a C2 step over |d2| < eps / 4, where
 //    both are positive and within ~0.5 of 1 (the limiter is inactive at differences below eps).
 //  - the cap at 1 and the min over faces: psi = S(1 - |P(1 - phi_f)|_4), P a C2 positive part of
 //    the deficit (exactly 0 when phi_f >= 1, so unlimited cells keep psi = 1 exactly, as with the
@@ -55,7 +55,7 @@ inline double venkat_phi(double d1, double d2, double eps2) {
 }
 
 constexpr double extreme_scale = 0.5;   // soft max/min smoothing width / eps
-constexpr double sign_band = 0.5;       // the max/min blend spans |d2| < sign_band eps
+constexpr double sign_band = 0.5;       // the max/min blend spans |d2| < sign_band eps / 2
 constexpr double deficit_width = 0.05;  // P and S are exact beyond this width
 
 // C2 positive part: 0 for x <= 0, x for x >= w, w q(x / w) between, q = 6t^3 - 8t^4 + 3t^5
