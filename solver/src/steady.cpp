@@ -119,6 +119,17 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     if (restart->nut.size() != (size_t)n) throw FoscError(2, "restart: the checkpoint has no nu_tilde (not a model = sa run)");
     S.nut = restart->nut;
   }
+  // the stall test (Newton switch, LU-SGS limiter freeze): this second-order residual into the
+  // window, then whether the residual has stalled over it
+  auto stalled_with = [&](double r) {
+    rwin.push_back(r);
+    while ((int)rwin.size() > stall_keep) rwin.pop_front();
+    return residual_stalled(rwin, stall_keep, cfg.steady_stall_drop);
+  };
+  auto freeze_limiter = [&](int i, const char* why) {
+    S.limiter_frozen = true;
+    std::printf("iteration %d: limiter frozen (%s %.3e of the first)\n", i, why, res / res0);
+  };
   for (it = it0 + 1; it <= cfg.steady_max_iter; ++it) {
     double x = cfg.cfl_ramp_iters > 0 ? std::min(1.0, (it - 1) / (double)cfg.cfl_ramp_iters) : 1.0;
     double cfl = cfg.cfl_min * std::pow(cfg.cfl_max / cfg.cfl_min, x);
@@ -140,31 +151,18 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     // (second order only: a first-order evaluation computes no limiter values to freeze)
     if (cfg.order == 2 && second_started && cfg.limiter && !S.limiter_frozen &&
         ((cfg.limiter_freeze > 0 && res <= cfg.limiter_freeze * res0) ||
-         (cfg.limiter_freeze_iter > 0 && it >= cfg.limiter_freeze_iter))) {
-      S.limiter_frozen = true;
-      std::printf("iteration %d: limiter frozen (residual %.3e of the first)\n", it, res / res0);
-    }
-    if (stall_freeze && second_started && !S.limiter_frozen) {
-      rwin.push_back(res);
-      while ((int)rwin.size() > stall_keep) rwin.pop_front();
-      if (residual_stalled(rwin, stall_keep, cfg.steady_stall_drop)) {
-        S.limiter_frozen = true;
-        std::printf("iteration %d: limiter frozen (residual stalled over steady_stall_window, %.3e of the first)\n", it,
-                    res / res0);
-      }
-    }
+         (cfg.limiter_freeze_iter > 0 && it >= cfg.limiter_freeze_iter)))
+      freeze_limiter(it, "residual");
+    if (stall_freeze && second_started && !S.limiter_frozen && stalled_with(res))
+      freeze_limiter(it, "residual stalled over steady_stall_window,");
     if (newton_cfg && !st.newton && second_started) {
-      rwin.push_back(res);
-      while ((int)rwin.size() > stall_keep) rwin.pop_front();
+      const bool stalled = stalled_with(res);
       const bool dropped = cfg.newton_switch_drop > 0 && res <= cfg.newton_switch_drop * res0;
-      const bool stall = !dropped && residual_stalled(rwin, stall_keep, cfg.steady_stall_drop);
+      const bool stall = !dropped && stalled;
       if (dropped || stall) {
         // Newton's J v freezes the limiter at each base state anyway; a limiter that still
         // changes between Newton steps is the chatter that stalls LU-SGS
-        if (cfg.order == 2 && cfg.limiter && !S.limiter_frozen) {
-          S.limiter_frozen = true;
-          std::printf("iteration %d: limiter frozen (residual %.3e of the first)\n", it, res / res0);
-        }
+        if (cfg.order == 2 && cfg.limiter && !S.limiter_frozen) freeze_limiter(it, "residual");
         st.newton = true;
         st.res_switch = res;
         upd.start_steady_newton(res);
