@@ -255,8 +255,10 @@ def _run_locked(spec: CaseSpec, study: Study, name: str, hist_path: Path, adapte
     write_case_json(job, spec, {"started": started, "finished": finished, "status": status,
                                 "history": str(hist_path), "rows": len(data), **raw.attrs, **cycling})
     if raw.attrs.get("steady_status") == "unsteady" and log is not None:
+        how = ("its residual stalled (steady_giveup_window)" if raw.attrs.get("steady_ended") == "stalled"
+               else "steady_max_iter")
         log(f"case {name}: the steady start neither converged nor settled in "
-            f"{raw.attrs.get('steady_iterations')} iterations (steady_status = unsteady in the history)")
+            f"{raw.attrs.get('steady_iterations')} iterations, stopped by {how} (steady_status = unsteady in the history)")
     if not raw.complete:
         raise SolverError(f"case {name}: {status}", f"see {job.case_dir / 'solver.log'}")
     return CaseOutcome(name, mode, spec.motion.alpha_deg, "done", hist_path, status, n_rows=len(data))

@@ -82,6 +82,11 @@ class BundledSettings(BaseModel):
         "over this many iterations; then newton switches (... or once stalled), and an LU-SGS start freezes the limiter "
         "(the stall is its chatter: ANF medium alpha 0 then settles in 298 iterations instead of running to 800, docs/solver.md)")
     steady_stall_drop: float = Field(0.1, ge=0, lt=1, description="steady: see steady_stall_window (0 = no stall test)")
+    steady_giveup_window: int = Field(
+        250, ge=0, description="steady: stop as unsteady once the second-order residual has made no new low (by "
+        "steady_stall_drop) for this many iterations (0 = run to steady_max_iter; must be > steady_stall_window). "
+        "ANF coarse alpha 35 and 75: no new low after iteration 235 of 800; ANF tiny first order: 194 iterations "
+        "without one before it settled, docs/solver.md \"Give up on a stalled start\"")
     newton_cfl_start: float = Field(
         100.0, gt=0, description="steady newton: pseudo-time CFL at the switch, growing as res_switch / res (SER) ...")
     newton_cfl_max: float = Field(
@@ -150,6 +155,9 @@ class BundledSettings(BaseModel):
     def _cfl_range(self) -> "BundledSettings":
         if self.cfl_max < self.cfl_min:
             raise ValueError(f"cfl_max ({self.cfl_max}) must be >= cfl_min ({self.cfl_min})")
+        if self.steady_giveup_window and self.steady_giveup_window <= self.steady_stall_window:
+            raise ValueError(f"steady_giveup_window ({self.steady_giveup_window}) must be 0 (off) or > "
+                             f"steady_stall_window ({self.steady_stall_window})")
         if self.newton_cfl_max < self.newton_cfl_start:
             raise ValueError(f"newton_cfl_max ({self.newton_cfl_max}) must be >= newton_cfl_start ({self.newton_cfl_start})")
         return self
@@ -282,7 +290,8 @@ def steady_status_attrs(case_dir: Path) -> dict[str, object]:
     """How the steady start ended (steady.json of fosc-solver), as history attributes:
     steady_status = converged (residual criterion: the mean flow's and, model = sa, the nu_tilde
     equation's residual both down by steady_tol) | settled (forces and moments) | unsteady
-    (neither by steady_max_iter: the start is not a steady state), steady_iterations,
+    (neither: the start is not a steady state), steady_ended (which test stopped it: residual | forces |
+    stalled, the give-up test of steady_giveup_window | max_iter), steady_iterations,
     steady_residual_drop, steady_sa_residual_drop (model = sa), steady_force_spread. Empty if the solver wrote none (no steady phase)."""
     path = case_dir / "steady.json"
     if not path.exists():
@@ -292,7 +301,7 @@ def steady_status_attrs(case_dir: Path) -> dict[str, object]:
     except (OSError, ValueError):
         return {}
     out: dict[str, object] = {"steady_status": str(info.get("status", ""))}
-    for key in ("iterations", "residual_drop", "sa_residual_drop", "force_spread"):
+    for key in ("ended", "iterations", "residual_drop", "sa_residual_drop", "force_spread"):
         value = info.get(key)
         if value is not None:
             out[f"steady_{key}"] = value

@@ -160,3 +160,65 @@ def test_restart_before_the_stall_freeze_is_bit_for_bit(tmp_path, mesh_cache):
     assert _iteration_of(log, ": limiter frozen") == frozen
     cols = ["step", "Cm", "CN", "CA", "res_final"]
     pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
+
+
+# --- giving up: no new residual low for steady_giveup_window iterations ends the start as unsteady --
+# (steady_monitor.hpp ProgressWatch; a new low is one below (1 - steady_stall_drop) x the lowest so far)
+GIVEUP = {**STALL, "steady_giveup_window": 15}
+
+
+def _gave_up_at(h, second: int, window: int, drop: float) -> int:
+    """The first iteration with `window` iterations since the last new low (history.csv)."""
+    best, best_it = None, 0
+    for s in h.index[h.index >= second]:
+        if best is None or h[s] < (1 - drop) * best:
+            best, best_it = h[s], s
+        if s - best_it >= window:
+            return s
+    return -1
+
+
+def test_a_start_without_a_new_residual_low_for_the_window_gives_up_as_unsteady(tmp_path, mesh_cache):
+    """The plate converges, but made strict (a new low must be 10x below the last, within 15
+    iterations) the give-up test fires: at the first iteration it allows, re-checked from
+    history.csv; the start ends there, unsteady, and steady.json says which test ended it."""
+    _, raw, log = _steady(tmp_path, mesh_cache, "giveup", **GIVEUP)
+    assert raw.attrs["steady_status"] == "unsteady" and raw.attrs["steady_ended"] == "stalled"
+    assert "giving up (steady_giveup_window)" in log
+    h = pd.read_csv(tmp_path / "giveup" / "cases" / "steady_a2" / "history.csv").set_index("step").res_final
+    second = _iteration_of(log, ": second order from here")
+    at = _iteration_of(log, ": no new residual low")
+    assert at == _gave_up_at(h, second, 15, 0.9) == h.index[-1] == int(raw.attrs["steady_iterations"])
+    _, off, _ = _steady(tmp_path, mesh_cache, "off", **{**GIVEUP, "steady_giveup_window": 0})
+    assert off.attrs["steady_status"] == "converged" and off.attrs["steady_ended"] == "residual"
+
+
+def test_restart_before_the_give_up_is_bit_for_bit(tmp_path, mesh_cache):
+    """Killed after a checkpoint past the start of second order, restarted: the lowest residual
+    and its iteration are replayed from history.csv, so the start gives up at the same iteration
+    with the same history."""
+    settings = {**TO_RESIDUAL, **GIVEUP, "checkpoint_every": 2}
+    adapter = get_adapter("bundled")
+    _, job = real_job("plate", "steady", 2.0, tmp_path / "a", mesh_cache, level="tiny")
+    job.solver_settings = {**job.solver_settings, **settings}
+    full = adapter.run(job).data
+    full_log = (job.case_dir / "solver.log").read_text()
+    at, second = _iteration_of(full_log, ": no new residual low"), _iteration_of(full_log, ": second order from here")
+
+    _, job2 = real_job("plate", "steady", 2.0, tmp_path / "b", mesh_cache, level="tiny")
+    job2.solver_settings = dict(job.solver_settings)
+    adapter.prepare(job2)
+    proc = subprocess.Popen([str(solver_binary()), "solver.cfg"], cwd=job2.case_dir, stdout=subprocess.PIPE, text=True)
+    for line in proc.stdout:
+        if line.startswith("PROGRESS") and int(line.split()[1]) >= at - 3:
+            proc.kill()
+            break
+    assert proc.wait() != 0
+    adapter.prepare(job2)
+    resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
+    log = (job2.case_dir / "solver.log").read_text()
+    step = int(re.search(r"restart from checkpoint.bin: phase steady, step (\d+)", log).group(1))
+    assert second < step < at, (second, step, at)
+    assert _iteration_of(log, ": no new residual low") == at
+    cols = ["step", "Cm", "CN", "CA", "res_final"]
+    pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)

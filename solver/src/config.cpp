@@ -122,6 +122,7 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"newton_switch_drop", real(&Config::newton_switch_drop)},
       {"steady_stall_window", integer(&Config::steady_stall_window)},
       {"steady_stall_drop", real(&Config::steady_stall_drop)},
+      {"steady_giveup_window", integer(&Config::steady_giveup_window)},
       {"newton_cfl_start", real(&Config::newton_cfl_start)},
       {"newton_cfl_max", real(&Config::newton_cfl_max)},
       {"inner_max_iter", integer(&Config::inner_max_iter)},
@@ -250,6 +251,8 @@ void check_config(const Config& c) {
   if (c.steady_stall_window < 2) throw FoscError(2, "config key 'steady_stall_window' must be >= 2");
   if (!(c.steady_stall_drop >= 0 && c.steady_stall_drop < 1))
     throw FoscError(2, "config key 'steady_stall_drop' must be in [0, 1) (0 = no stall test)");
+  if (c.steady_giveup_window != 0 && c.steady_giveup_window <= c.steady_stall_window)
+    throw FoscError(2, "config key 'steady_giveup_window' must be 0 (off) or > steady_stall_window (the stall test acts first)");
   if (!(c.newton_cfl_start > 0)) throw FoscError(2, "config key 'newton_cfl_start' must be > 0");
   if (!(c.newton_cfl_max >= c.newton_cfl_start)) throw FoscError(2, "config key 'newton_cfl_max' must be >= newton_cfl_start");
   if (c.limiter_freeze_iter < 0) throw FoscError(2, "config key 'limiter_freeze_iter' must be >= 0");

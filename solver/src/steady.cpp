@@ -16,8 +16,9 @@ namespace {
 
 // A restart replays the kept rows of the steady history into the force monitor, so that it
 // stops at the same iteration as the uninterrupted run (the rows are written with 17 digits).
-void replay_history(const std::string& path, int keep_step, SteadyMonitor& mon, int second_iter, int stall_keep,
-                    std::deque<double>& rwin) {
+// The stall window (stall_from > 0) and the give-up watch (from watch_from) are replayed too.
+void replay_history(const std::string& path, int keep_step, SteadyMonitor& mon, int stall_from, int stall_keep,
+                    std::deque<double>& rwin, int watch_from, ProgressWatch& watch, double stall_drop) {
   std::ifstream in(path);
   std::string line;
   if (!std::getline(in, line)) return;  // header: step,time,inner_iters,res_initial,res_final,CA,CY,CN,Cl,Cm,Cn
@@ -29,17 +30,18 @@ void replay_history(const std::string& path, int keep_step, SteadyMonitor& mon, 
     while (k < 11 && std::getline(ss, cell, ',')) v[k++] = std::strtod(cell.c_str(), nullptr);
     if (k == 11 && v[0] <= keep_step) {
       mon.add(v[5], v[7], v[9]);
-      if (stall_keep > 0 && second_iter > 0 && v[0] >= second_iter) {
+      if (stall_keep > 0 && stall_from > 0 && v[0] >= stall_from) {
         rwin.push_back(v[4]);
         while ((int)rwin.size() > stall_keep) rwin.pop_front();
       }
+      if (watch_from > 0 && v[0] >= watch_from) watch.add((int)v[0], v[4], stall_drop);
     }
   }
 }
 
 // steady.json: how the steady phase ended, for the adapter (written atomically)
 void write_steady_status(const SteadyResult& r, double res_drop, double sa_drop, const SteadyMonitor& mon,
-                         const Config& cfg) {
+                         const Config& cfg, const char* ended) {
   const std::string path = "steady.json", tmp = path + ".tmp";
   FILE* f = std::fopen(tmp.c_str(), "w");
   if (!f) throw FoscError(4, "cannot write '" + tmp + "'");
@@ -48,10 +50,10 @@ void write_steady_status(const SteadyResult& r, double res_drop, double sa_drop,
   char sa[64] = "";  // model = sa only (an Euler or laminar steady.json is as before)
   if (std::isfinite(sa_drop)) std::snprintf(sa, sizeof sa, "  \"sa_residual_drop\": %.6e,\n", sa_drop);
   std::fprintf(f,
-               "{\n  \"status\": \"%s\",\n  \"iterations\": %d,\n  \"residual_drop\": %.6e,\n"
+               "{\n  \"status\": \"%s\",\n  \"ended\": \"%s\",\n  \"iterations\": %d,\n  \"residual_drop\": %.6e,\n"
                "%s  \"steady_tol\": %.6e,\n"
                "  \"force_spread\": %s,\n  \"steady_force_tol\": %.6e,\n  \"steady_force_window\": %d\n}\n",
-               r.status.c_str(), r.iterations, res_drop, sa, cfg.steady_tol,
+               r.status.c_str(), ended, r.iterations, res_drop, sa, cfg.steady_tol,
                spread, cfg.steady_force_tol,
                cfg.steady_force_window);
   bool ok = std::fclose(f) == 0;
@@ -96,7 +98,6 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     st.res_switch = restart->res_switch;
   }
   const bool stall_watch = (newton_cfg && !st.newton) || (stall_freeze && !(restart && restart->frozen));
-  if (restart) replay_history(hist_path, it0, mon, stall_watch ? st.second_iter : 0, stall_keep, rwin);
   if (restart && restart->frozen) {
     S.Psi = restart->Psi;
     S.limiter_frozen = true;
@@ -110,6 +111,12 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   // it never did before: first-order runs ran to steady_max_iter with their forces long settled)
   bool second_started = cfg.order == 1 || cfg.first_order_iters <= 0 || (restart && restart->second);
   if (second_started && st.second_iter == 0) st.second_iter = it0 + 1;  // no first-order start (or an older checkpoint)
+  // give up (steady_giveup_window): no new low of the second-order residual for that many iterations
+  ProgressWatch watch;
+  bool gave_up = false;
+  if (restart)
+    replay_history(hist_path, it0, mon, stall_watch ? st.second_iter : 0, stall_keep, rwin, second_started ? st.second_iter : 0,
+                   watch, cfg.steady_stall_drop);
   std::vector<double> sa_pt(S.turbulent ? n : 0);
   // model = sa: the SA residual (of the same evaluation as res) and its first value; converged
   // needs both res and res_sa down by steady_tol
@@ -191,6 +198,13 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     }
     // forces settled (second order only: the first-order rows in the window keep it open after the switch)
     if (mon.add(co.c[0], co.c[2], co.c[4]) && second_started && cfg.steady_force_tol > 0) { settled = true; break; }
+    if (cfg.steady_giveup_window > 0 && second_started && cfg.steady_stall_drop > 0 &&
+        watch.add(it, res, cfg.steady_stall_drop) >= cfg.steady_giveup_window) {
+      std::printf("iteration %d: no new residual low (by steady_stall_drop) since iteration %d: giving up (steady_giveup_window)\n",
+                  it, watch.best_iter);
+      gave_up = true;
+      break;
+    }
 #pragma omp parallel for schedule(static)
     for (int c = 0; c < n; ++c) {
       cflc[c] = std::min(cfl, cflc[c]);
@@ -217,8 +231,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     for (int c = 0; c < n; ++c)
       cflc[c] = S.damp[c] ? std::max(cfg.cfl_floor, 0.5 * cflc[c]) : cflc[c] * cfg.cfl_growth;
     if (it % cfg.checkpoint_every == 0 || it == cfg.steady_max_iter)
-      write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0,
-                                                             newton_cfg || stall_freeze ? &st : nullptr));
+      write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0, &st));
   }
   if (it > cfg.steady_max_iter) it = cfg.steady_max_iter;
   double el = now() - tstart;
@@ -227,6 +240,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   std::printf("steady phase: %d iterations, %s, %.2f s (%.3g cell-iterations/s)\n", it,
               converged ? (S.turbulent ? "converged (residual criterion: mean flow and SA)" : "converged (residual criterion)")
               : settled ? "forces settled (CN, Cm spread over the window below steady_force_tol)"
+              : gave_up ? "UNSTEADY: neither converged nor settled, the residual stalled (steady_giveup_window)"
                         : "UNSTEADY: neither converged nor settled by steady_max_iter",
               el, el > 0 ? (double)(it - it0) * n / el : 0.0);
   const double sa_drop = S.turbulent && res_sa0 > 0 ? res_sa / res_sa0 : NAN;
@@ -243,6 +257,8 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   r.iterations = it;
   r.res0 = res0;
   r.sa_res0 = res_sa0;
-  write_steady_status(r, res0 > 0 ? res / res0 : 0.0, sa_drop, mon, cfg);
+  // ended: which criterion stopped the start (residual | forces | stalled: the give-up test | max_iter)
+  write_steady_status(r, res0 > 0 ? res / res0 : 0.0, sa_drop, mon, cfg,
+                      converged ? "residual" : settled ? "forces" : gave_up ? "stalled" : "max_iter");
   return r;
 }

@@ -45,3 +45,21 @@ bool residual_stalled(const Seq& rwin, int keep, double drop) {
   const double first = std::min(rwin[n - keep], rwin[n - keep + 1]), last = std::min(rwin[n - 1], rwin[n - 2]);
   return last > (1.0 - drop) * first;
 }
+
+// The give-up test (steady_giveup_window): a second-order start whose residual has made no new low
+// (below (1 - drop) x the lowest so far) for `window` iterations is not going to converge; run on
+// to steady_max_iter it only costs time. ANF coarse alpha 35, Newton start: 2.3e-4 of the first at
+// iteration 226, then 2.2e-4 to 2.8e-4 with Cm alternating in its fifth digit up to 800
+// (docs/solver.md "Give up on a stalled start").
+struct ProgressWatch {
+  double best = INFINITY;  // lowest second-order residual so far
+  int best_iter = 0;       // the iteration that set it (by more than `drop`)
+  // this iteration's residual; returns the iterations since the last new low
+  int add(int it, double res, double drop) {
+    if (best_iter == 0 || res < (1.0 - drop) * best) {
+      best = res;
+      best_iter = it;
+    }
+    return it - best_iter;
+  }
+};

@@ -153,6 +153,7 @@ Config fixture_config(const std::string& mesh) {
   c.newton_switch_drop = 1e-2;
   c.steady_stall_window = 50;
   c.steady_stall_drop = 0.1;
+  c.steady_giveup_window = 0;
   c.newton_cfl_start = 100.0;
   c.newton_cfl_max = 1000.0;
   c.steady_force_tol = 1e-5;

@@ -1,5 +1,6 @@
 // The stall test of the steady start (steady_monitor.hpp residual_stalled), which switches the
 // LU-SGS start to Newton-GMRES (steady_solver = newton) when the limiter chatter stops it.
+#include <algorithm>
 #include <deque>
 
 #include "harness.hpp"
@@ -25,4 +26,26 @@ FOSC_TEST(stall_test_fires_on_a_two_cycle_and_not_on_a_slow_geometric_fall) {
   std::deque<double> shortw(chatter.begin(), chatter.begin() + keep - 1);
   FOSC_CHECK(!residual_stalled(shortw, keep, 0.1), "no verdict before the window is full");
   FOSC_CHECK(!residual_stalled(chatter, keep, 0.0), "steady_stall_drop = 0 switches the test off");
+}
+
+// The give-up test (ProgressWatch, steady_giveup_window): iterations since the last new low, a new
+// low being below (1 - drop) of the lowest so far, so that an oscillation about a plateau (the
+// unsteady lee side) never counts as progress and a slow steady fall does.
+FOSC_TEST(give_up_watch_counts_iterations_since_a_new_low_by_the_drop) {
+  ProgressWatch w;
+  FOSC_CHECK(w.add(100, 1.0, 0.1) == 0, "the first second-order residual is the first low");
+  // a plateau oscillating by +-5 % is no progress at drop 0.1
+  int since = 0;
+  for (int it = 101; it <= 250; ++it) since = w.add(it, (it % 2 ? 0.96 : 1.04), 0.1);
+  FOSC_CHECK(since == 150 && w.best_iter == 100, "150 iterations on a +-5 % plateau: no new low since 100");
+  // a fall by 0.99 per iteration makes a 10 % low every 11 iterations
+  ProgressWatch slow;
+  double r = 1.0;
+  int worst = 0;
+  for (int it = 1; it <= 300; ++it, r *= 0.99) worst = std::max(worst, slow.add(it, r, 0.1));
+  FOSC_CHECK(worst <= 11, "a 1 % fall per iteration never waits more than 11 iterations for a new low");
+  // below the lowest, but by less than the drop: not a new low
+  ProgressWatch near;
+  near.add(1, 1.0, 0.1);
+  FOSC_CHECK(near.add(2, 0.95, 0.1) == 1 && near.best == 1.0, "5 % below the lowest is no new low at 10 %");
 }
