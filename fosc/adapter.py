@@ -46,6 +46,9 @@ class CaseJob:
     moment_reference: tuple[float, float, float]  # m, mesh frame
     kinematics: Kinematics
     times: np.ndarray  # time levels t_0..t_N (empty for steady)
+    #: time steps of the transient cycles ([motion] transient_cycles, which the fit drops) but their
+    #: last quarter cycle: the solver's inner_transient_steps, stopped at inner_tol_transient
+    transient_steps: int = 0
     solver_settings: dict[str, Any] = field(default_factory=dict)
     boundary_conditions: dict[str, str] = field(default_factory=dict)  # marker -> bc type
     threads: int = 2

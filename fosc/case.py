@@ -92,16 +92,21 @@ def make_job(spec: CaseSpec, study: Study, mesh, threads: int | None = None) -> 
     flow = spec.flow_state()
     if mode == "steady":
         kin = Kinematics.for_mode(mode, alpha0, 0.0, 0.0, flow.velocity)
-        times = np.zeros(0)
+        times, transient_steps = np.zeros(0), 0
     else:
         omega = spec.omega
         kin = Kinematics.for_mode(mode, alpha0, math.radians(spec.motion.amplitude_deg), omega, flow.velocity)
         times = time_levels(omega, spec.motion.cycles, spec.motion.steps_per_cycle)
+        # the last quarter cycle before the fitted ones at inner_tol: the state the fit starts from is
+        # then converged as tightly as the fitted steps (plate tiny: damping sum unchanged to 1e-5 with
+        # the first 12 of 16 transient steps at 0.03 or 0.1, 0.4 % off with all 16 at 1e-2; docs/solver.md)
+        spc = spec.motion.steps_per_cycle
+        transient_steps = max(spec.motion.transient_cycles * spc - spc // 4, 0) if spec.motion.transient_cycles else 0
     name = case_name(mode, spec.motion.alpha_deg)
     return CaseJob(
         name=name, mode=mode, alpha0=alpha0, case_dir=study.case_dir(name), mesh=mesh, flow=flow,
         reference_length=spec.reference.length, reference_area=spec.reference_area(mesh),
-        moment_reference=spec.reference.pivot, kinematics=kin, times=times,
+        moment_reference=spec.reference.pivot, kinematics=kin, times=times, transient_steps=transient_steps,
         solver_settings=dict(spec.solver.settings), boundary_conditions=spec.boundary_conditions(mesh.markers),
         threads=threads or spec.solver.threads or default_threads(1), spec_json=spec.to_json(),
     )

@@ -127,6 +127,9 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"newton_cfl_max", real(&Config::newton_cfl_max)},
       {"inner_max_iter", integer(&Config::inner_max_iter)},
       {"inner_tol", real(&Config::inner_tol)},
+      {"inner_tol_transient", real(&Config::inner_tol_transient)},
+      {"start_force_tol", real(&Config::start_force_tol)},
+      {"inner_transient_steps", integer(&Config::inner_transient_steps)},
       {"cfl_inner", real(&Config::cfl_inner)},
       {"limiter_freeze_inner", integer(&Config::limiter_freeze_inner)},
       {"extrapolate", integer(&Config::extrapolate)},
@@ -237,6 +240,10 @@ void check_config(const Config& c) {
   }
   if (c.inner_max_iter < 1) throw FoscError(2, "config key 'inner_max_iter' must be >= 1");
   if (!(c.inner_tol > 0 && c.inner_tol < 1)) throw FoscError(2, "config key 'inner_tol' must be in (0, 1)");
+  if (!(c.inner_tol_transient >= 0 && c.inner_tol_transient < 1))
+    throw FoscError(2, "config key 'inner_tol_transient' must be in [0, 1) (0 = inner_tol)");
+  if (!(c.start_force_tol >= 0)) throw FoscError(2, "config key 'start_force_tol' must be >= 0 (0 = steady_force_tol)");
+  if (c.inner_transient_steps < 0) throw FoscError(2, "config key 'inner_transient_steps' must be >= 0");
   if (!(c.cfl_inner > 0)) throw FoscError(2, "config key 'cfl_inner' must be > 0");
   if (c.restart != 0 && c.restart != 1) throw FoscError(2, "config key 'restart' must be 0 or 1");
   if (c.checkpoint_every < 1) throw FoscError(2, "config key 'checkpoint_every' must be >= 1");

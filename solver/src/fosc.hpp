@@ -59,6 +59,7 @@ struct Config {
   double limiter_freeze;           // freeze the limiter once res <= limiter_freeze * res0 (0 = never)
   double steady_force_tol;         // forces settled: spread of CN, Cm over the window <= tol * max(|CA|,|CN|,|Cm|) (0 = off)
   int steady_force_window;         // ... over this many iterations
+  double start_force_tol;          // steady_force_tol of a time-accurate case's start with a transient cycle (0 = off)
   int limiter_freeze_iter;         // freeze the limiter at this iteration (0 = never)
   int steady_solver;               // 0 LU-SGS throughout, 1 LU-SGS start then Newton-GMRES (steady.cpp)
   double newton_switch_drop;       // steady_solver newton: switch once res <= drop * res0 (second order)
@@ -70,6 +71,8 @@ struct Config {
   // dual time
   int inner_max_iter;
   double inner_tol, cfl_inner;
+  double inner_tol_transient;      // inner_tol of the first inner_transient_steps steps (0 = inner_tol)
+  int inner_transient_steps;       // ... the steps of the transient cycles the fit drops
   int limiter_freeze_inner;        // freeze after this many inner iterations of a step (0 = never)
   int extrapolate;                 // initial guess of a physical step: 1 = linear extrapolation
   // implicit update

@@ -54,7 +54,7 @@ void write_steady_status(const SteadyResult& r, double res_drop, double sa_drop,
                "%s  \"steady_tol\": %.6e,\n"
                "  \"force_spread\": %s,\n  \"steady_force_tol\": %.6e,\n  \"steady_force_window\": %d\n}\n",
                r.status.c_str(), ended, r.iterations, res_drop, sa, cfg.steady_tol,
-               spread, cfg.steady_force_tol,
+               spread, mon.tol,
                cfg.steady_force_window);
   bool ok = std::fclose(f) == 0;
   if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) throw FoscError(4, "cannot write '" + path + "'");
@@ -77,7 +77,13 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   double res = 0, tstart = now();
   int newton_failed = 0;  // Newton steps replaced by LU-SGS (this run, for the log)
   SteadyMonitor mon;
-  mon.tol = cfg.steady_force_tol;
+  // a time-accurate case whose fit drops a transient cycle: that cycle absorbs what the start
+  // leaves (ANF coarse 16 x 2: settled at 1e-3 after 213 instead of 407 iterations, derivatives
+  // within 0.002 %), so its start stops at the looser start_force_tol
+  mon.tol = (cfg.unsteady && cfg.inner_transient_steps > 0 && cfg.start_force_tol > cfg.steady_force_tol &&
+             cfg.steady_force_tol > 0)
+                ? cfg.start_force_tol
+                : cfg.steady_force_tol;
   mon.window = cfg.steady_force_window;
   // steady_solver = newton (with linear_solver = lusgs; gmres takes Newton steps throughout):
   // LU-SGS until the second-order residual has dropped by newton_switch_drop or stalled, then

@@ -87,7 +87,11 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
         hist.row(step, mt.t[step], k, r0, r, S.forces());
         throw FoscError(3, "diverged at time step " + std::to_string(step) + " (inner iteration " + std::to_string(k) + ")");
       }
-      if ((k > 0 && r <= cfg.inner_tol * r0) || k >= cfg.inner_max_iter) break;
+      // the transient cycles (dropped by the fit) only have to bring the flow onto the periodic
+      // state: a looser inner tolerance there (inner_tol_transient) costs no accuracy of the fit
+      const double tol = (cfg.inner_tol_transient > 0 && step <= cfg.inner_transient_steps) ? cfg.inner_tol_transient
+                                                                                           : cfg.inner_tol;
+      if ((k > 0 && r <= tol * r0) || k >= cfg.inner_max_iter) break;
       upd.inner(U.data(), fr, cfg.order, dt, a0, r0, r, rhs.data(), dU.data());
       S.update(U.data(), dU.data());
       if (S.turbulent) {
