@@ -135,20 +135,33 @@ def test_restart_before_the_stall_freeze_is_bit_for_bit(tmp_path, mesh_cache):
     the stall window is replayed from history.csv, so the limiter is frozen at the same iteration
     and the history equals the uninterrupted run's to the last bit."""
     settings = {**TO_RESIDUAL, **STALL, "steady_tol": 1e-10, "checkpoint_every": 2}
+    full, full_log, resumed, log, step = _killed_and_resumed(
+        tmp_path, mesh_cache, settings, lambda log: _iteration_of(log, ": limiter frozen") - 2)
+    frozen, second = _iteration_of(full_log, ": limiter frozen"), _iteration_of(full_log, ": second order from here")
+    assert frozen - second >= 10, (second, frozen)
+    assert second < step < frozen, (second, step, frozen)
+    assert _iteration_of(log, ": limiter frozen") == frozen
+    pd.testing.assert_frame_equal(full[COLS], resumed[COLS], check_exact=True)
+
+
+COLS = ["step", "Cm", "CN", "CA", "res_final"]
+
+
+def _killed_and_resumed(tmp_path, mesh_cache, settings, kill_at):
+    """The plate's steady start run through, then again killed at iteration kill_at(log of the
+    first run) and restarted: (full history, its log, resumed history, its log, restart step)."""
     adapter = get_adapter("bundled")
     _, job = real_job("plate", "steady", 2.0, tmp_path / "a", mesh_cache, level="tiny")
     job.solver_settings = {**job.solver_settings, **settings}
     full = adapter.run(job).data
     full_log = (job.case_dir / "solver.log").read_text()
-    frozen, second = _iteration_of(full_log, ": limiter frozen"), _iteration_of(full_log, ": second order from here")
-    assert frozen - second >= 10, (second, frozen)
-
+    at = kill_at(full_log)
     _, job2 = real_job("plate", "steady", 2.0, tmp_path / "b", mesh_cache, level="tiny")
     job2.solver_settings = dict(job.solver_settings)
     adapter.prepare(job2)
     proc = subprocess.Popen([str(solver_binary()), "solver.cfg"], cwd=job2.case_dir, stdout=subprocess.PIPE, text=True)
     for line in proc.stdout:
-        if line.startswith("PROGRESS") and int(line.split()[1]) >= frozen - 2:
+        if line.startswith("PROGRESS") and int(line.split()[1]) >= at:
             proc.kill()
             break
     assert proc.wait() != 0
@@ -156,10 +169,7 @@ def test_restart_before_the_stall_freeze_is_bit_for_bit(tmp_path, mesh_cache):
     resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
     log = (job2.case_dir / "solver.log").read_text()
     step = int(re.search(r"restart from checkpoint.bin: phase steady, step (\d+)", log).group(1))
-    assert second < step < frozen, (second, step, frozen)
-    assert _iteration_of(log, ": limiter frozen") == frozen
-    cols = ["step", "Cm", "CN", "CA", "res_final"]
-    pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
+    return full, full_log, resumed, log, step
 
 
 # --- giving up: no new residual low for steady_giveup_window iterations ends the start as unsteady --
@@ -198,27 +208,9 @@ def test_restart_before_the_give_up_is_bit_for_bit(tmp_path, mesh_cache):
     and its iteration are replayed from history.csv, so the start gives up at the same iteration
     with the same history."""
     settings = {**TO_RESIDUAL, **GIVEUP, "checkpoint_every": 2}
-    adapter = get_adapter("bundled")
-    _, job = real_job("plate", "steady", 2.0, tmp_path / "a", mesh_cache, level="tiny")
-    job.solver_settings = {**job.solver_settings, **settings}
-    full = adapter.run(job).data
-    full_log = (job.case_dir / "solver.log").read_text()
+    full, full_log, resumed, log, step = _killed_and_resumed(
+        tmp_path, mesh_cache, settings, lambda log: _iteration_of(log, ": no new residual low") - 3)
     at, second = _iteration_of(full_log, ": no new residual low"), _iteration_of(full_log, ": second order from here")
-
-    _, job2 = real_job("plate", "steady", 2.0, tmp_path / "b", mesh_cache, level="tiny")
-    job2.solver_settings = dict(job.solver_settings)
-    adapter.prepare(job2)
-    proc = subprocess.Popen([str(solver_binary()), "solver.cfg"], cwd=job2.case_dir, stdout=subprocess.PIPE, text=True)
-    for line in proc.stdout:
-        if line.startswith("PROGRESS") and int(line.split()[1]) >= at - 3:
-            proc.kill()
-            break
-    assert proc.wait() != 0
-    adapter.prepare(job2)
-    resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
-    log = (job2.case_dir / "solver.log").read_text()
-    step = int(re.search(r"restart from checkpoint.bin: phase steady, step (\d+)", log).group(1))
     assert second < step < at, (second, step, at)
     assert _iteration_of(log, ": no new residual low") == at
-    cols = ["step", "Cm", "CN", "CA", "res_final"]
-    pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
+    pd.testing.assert_frame_equal(full[COLS], resumed[COLS], check_exact=True)
