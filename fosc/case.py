@@ -101,7 +101,7 @@ def make_job(spec: CaseSpec, study: Study, mesh, threads: int | None = None) -> 
         # then converged as tightly as the fitted steps (plate tiny: damping sum unchanged to 1e-5 with
         # the first 12 of 16 transient steps at 0.03 or 0.1, 0.4 % off with all 16 at 1e-2; docs/solver.md)
         spc = spec.motion.steps_per_cycle
-        transient_steps = max(spec.motion.transient_cycles * spc - spc // 4, 0) if spec.motion.transient_cycles else 0
+        transient_steps = max(spec.motion.transient_cycles * spc - spc // 4, 0)
     name = case_name(mode, spec.motion.alpha_deg)
     return CaseJob(
         name=name, mode=mode, alpha0=alpha0, case_dir=study.case_dir(name), mesh=mesh, flow=flow,

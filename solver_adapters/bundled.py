@@ -98,7 +98,7 @@ class BundledSettings(BaseModel):
     start_force_tol: float = Field(
         1e-3, ge=0, description="time domain: steady_force_tol of the steady start of a time-accurate case whose fit "
         "drops a transient cycle (inner_transient_steps > 0), which absorbs the rest (0 = steady_force_tol; ANF coarse 16 x 2: 213 instead of 407 "
-        "iterations, derivatives within 0.002 %, docs/solver.md \"Inner iterations of the transient cycles\")")
+        "iterations, derivatives within 0.002 %, docs/solver.md \"The transient cycle costs less\")")
     steady_force_window: int = Field(20, ge=1, description="steady: iterations of the force-settling window")
     # dual time (unsteady runs)
     inner_max_iter: int = Field(50, ge=1, description="dual time: inner iterations per physical step at most")
@@ -106,7 +106,7 @@ class BundledSettings(BaseModel):
     inner_tol_transient: float = Field(
         0.03, ge=0, lt=1, description="dual time: inner_tol in the transient cycles, which the fit drops, but their last "
         "quarter cycle (0 = inner_tol everywhere; ANF coarse 16 x 2: 27 % fewer inner iterations, Cm_alpha and damping "
-        "sum within 0.03 %, docs/solver.md \"Inner iterations of the transient cycles\")")
+        "sum within 0.03 %, docs/solver.md \"The transient cycle costs less\")")
     cfl_inner: float = Field(100.0, gt=0, description="dual time: pseudo-time CFL of the inner iterations")
     limiter_freeze_inner: int = Field(
         5, ge=-1, description="dual time: limiter recomputed in the first k inner iterations of a step, then frozen (0 = never frozen; -1 = the steady phase's limiter for the whole run, the operator LFD linearises)")

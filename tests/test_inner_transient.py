@@ -1,6 +1,6 @@
 """The transient cycles, which the fit drops, stop their inner iterations at the looser
-`inner_tol_transient` (solver/src/unsteady.cpp; docs/solver.md "Inner iterations of the transient
-cycles"): real solver runs on the thin plate, tiny mesh, pitching 16 steps per cycle, 2 cycles of
+`inner_tol_transient` (solver/src/unsteady.cpp; docs/solver.md "The transient cycle
+costs less"): real solver runs on the thin plate, tiny mesh, pitching 16 steps per cycle, 2 cycles of
 which the first is the transient."""
 from __future__ import annotations
 
