@@ -102,7 +102,10 @@ class BundledSettings(BaseModel):
     steady_force_window: int = Field(20, ge=1, description="steady: iterations of the force-settling window")
     # dual time (unsteady runs)
     inner_max_iter: int = Field(50, ge=1, description="dual time: inner iterations per physical step at most")
-    inner_tol: float = Field(1e-3, gt=0, lt=1, description="dual time: residual drop that ends a step's inner iterations")
+    inner_tol: float = Field(
+        3e-3, gt=0, lt=1, description="dual time: residual drop that ends a step's inner iterations (from the "
+        "extrapolated start, extrapolate = 1; 1e-3 changes the ANF derivatives by at most 0.02 %, docs/solver.md "
+        "\"Start each step from the extrapolated state\")")
     inner_tol_transient: float = Field(
         0.03, ge=0, lt=1, description="dual time: inner_tol in the transient cycles, which the fit drops, but their last "
         "quarter cycle (0 = inner_tol everywhere; ANF coarse 16 x 2: 27 % fewer inner iterations, Cm_alpha and damping "
@@ -111,7 +114,10 @@ class BundledSettings(BaseModel):
     limiter_freeze_inner: int = Field(
         5, ge=-1, description="dual time: limiter recomputed in the first k inner iterations of a step, then frozen (0 = never frozen; -1 = the steady phase's limiter for the whole run, the operator LFD linearises)")
     extrapolate: Literal[0, 1] = Field(
-        0, description="dual time: 1 = start each step from 2 U^n - U^(n-1) (amplifies round-off in the free-stream test)")
+        1, description="dual time: 1 = start each step from 2 U^n - U^(n-1), 0 = from U^n. The limiter is frozen after "
+        "limiter_freeze_inner iterations, at a state that depends on the start: from U^n the converged step carries "
+        "that error (thin plate 16 x 2: damping sum 0.31 % off the never-frozen solution, 0.04 % from the "
+        "extrapolated start), docs/solver.md \"Start each step from the extrapolated state\"")
     # implicit update
     entropy_floor: float = Field(
         0.5, ge=0, lt=1, description="update: p >= entropy_floor p_inf (rho / rho_inf)^gamma (0 = off)")

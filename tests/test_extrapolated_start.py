@@ -1,0 +1,45 @@
+"""Each physical step starts from the extrapolated state 2 U^n - U^(n-1) (`extrapolate = 1`, the
+default; docs/solver.md "Start each step from the extrapolated state"). The limiter is frozen after
+`limiter_freeze_inner` inner iterations, at a state that depends on where the step started: from
+U^n it is frozen about a whole step away from the step's solution, and the converged step keeps
+that error. Real solver runs on the thin plate, tiny mesh, pitching 16 steps per cycle, 2 cycles
+of which the first is the transient; the reference is the step solved with the limiter never
+frozen (`limiter_freeze_inner = 0`), which on this case converges to 1e-5 every step, so it is the
+BDF2 solution of the limited scheme itself, whatever the start."""
+from __future__ import annotations
+
+import pytest
+
+from conftest import spec_with_settings
+from fosc.case import run_case
+from fosc.fit import fit_case
+from fosc.history import read_history
+from fosc.spec import apply_overrides
+
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("solver_available")]
+
+
+def pitch(study, **settings):
+    spec = apply_overrides(spec_with_settings("plate", inner_max_iter=300, **settings), level="tiny", cycles=2,
+                           steps_per_cycle=16, transient_cycles=1, periodic_tol=0.0, threads=1)
+    h = read_history(run_case(spec, "pitch", 0.0, study).history)
+    return h, fit_case(h).coefficients
+
+
+def test_extrapolated_start_freezes_the_limiter_near_the_step_solution(tmp_path):
+    """The default (extrapolated start, inner_tol 3e-3) lands within 0.2 % of the never-frozen
+    solution in the damping sum; the old default (start from U^n, inner_tol 1e-3) at least twice
+    as far, although its tolerance is three times tighter. Measured at the commit: never frozen
+    -0.30665; extrapolated -0.30631 (-0.11 %, 967 inner iterations); from U^n -0.30561 (-0.34 %,
+    1104). Cm_alpha, which the freeze hardly touches, agrees to 0.02 % in both."""
+    ref_h, ref = pitch(tmp_path / "never_frozen", limiter_freeze_inner=0, inner_tol=1e-5, inner_tol_transient=0.0)
+    d = ref_h.data
+    assert (d["res_final"] <= 1.01e-5 * d["res_initial"]).all()  # the reference is converged, every step
+    _, new = pitch(tmp_path / "extrapolated")  # the defaults
+    _, old = pitch(tmp_path / "from_Un", extrapolate=0, inner_tol=1e-3)
+    err_new = abs(new["damping_sum"] / ref["damping_sum"] - 1)
+    err_old = abs(old["damping_sum"] / ref["damping_sum"] - 1)
+    assert err_new < 2e-3, f"extrapolated start: damping sum {err_new:.2%} off the never-frozen solution"
+    assert err_old > 2 * err_new, f"from U^n {err_old:.2%}, extrapolated {err_new:.2%}"
+    for c in (new, old):
+        assert c["Cm_alpha"] == pytest.approx(ref["Cm_alpha"], rel=2e-4)
