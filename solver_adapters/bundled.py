@@ -103,9 +103,9 @@ class BundledSettings(BaseModel):
     # dual time (unsteady runs)
     inner_max_iter: int = Field(50, ge=1, description="dual time: inner iterations per physical step at most")
     inner_tol: float = Field(
-        3e-3, gt=0, lt=1, description="dual time: residual drop that ends a step's inner iterations (from the "
-        "extrapolated start, extrapolate = 1; 1e-3 changes the ANF derivatives by at most 0.02 %, docs/solver.md "
-        "\"Start each step from the extrapolated state\")")
+        1e-3, gt=0, lt=1, description="dual time: the step's inner iterations stop once its residual has dropped to "
+        "this fraction of its residual at U^n (= the first one when starting from U^n; from the extrapolated start, "
+        "whose first residual is smaller, the same target is reached sooner)")
     inner_tol_transient: float = Field(
         0.03, ge=0, lt=1, description="dual time: inner_tol in the transient cycles, which the fit drops, but their last "
         "quarter cycle (0 = inner_tol everywhere; ANF coarse 16 x 2: 27 % fewer inner iterations, Cm_alpha and damping "
@@ -115,9 +115,10 @@ class BundledSettings(BaseModel):
         5, ge=-1, description="dual time: limiter recomputed in the first k inner iterations of a step, then frozen (0 = never frozen; -1 = the steady phase's limiter for the whole run, the operator LFD linearises)")
     extrapolate: Literal[0, 1] = Field(
         1, description="dual time: 1 = start each step from 2 U^n - U^(n-1), 0 = from U^n. The limiter is frozen after "
-        "limiter_freeze_inner iterations, at a state that depends on the start: from U^n the converged step carries "
-        "that error (thin plate 16 x 2: damping sum 0.31 % off the never-frozen solution, 0.04 % from the "
-        "extrapolated start), docs/solver.md \"Start each step from the extrapolated state\"")
+        "limiter_freeze_inner iterations, at a state that depends on the start: from U^n the converged step keeps that "
+        "error (thin plate 16 x 2: damping sum 0.34 % off the never-frozen solution, 0.18 % from the extrapolated "
+        "start; ANF coarse 50 x 3: 19 % fewer inner iterations), docs/solver.md \"Start each step from the "
+        "extrapolated state\"")
     # implicit update
     entropy_floor: float = Field(
         0.5, ge=0, lt=1, description="update: p >= entropy_floor p_inf (rho / rho_inf)^gamma (0 = off)")

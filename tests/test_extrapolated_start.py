@@ -27,19 +27,24 @@ def pitch(study, **settings):
 
 
 def test_extrapolated_start_freezes_the_limiter_near_the_step_solution(tmp_path):
-    """The default (extrapolated start, inner_tol 3e-3) lands within 0.2 % of the never-frozen
-    solution in the damping sum; the old default (start from U^n, inner_tol 1e-3) at least twice
-    as far, although its tolerance is three times tighter. Measured at the commit: never frozen
-    -0.30665; extrapolated -0.30631 (-0.11 %, 967 inner iterations); from U^n -0.30561 (-0.34 %,
-    1104). Cm_alpha, which the freeze hardly touches, agrees to 0.02 % in both."""
+    """At the same inner_tol (1e-3, relative to the step's residual at U^n in both runs), the
+    default extrapolated start lands within 0.25 % of the never-frozen solution in the damping
+    sum, the start from U^n clearly further. The extrapolated steps stop at a drop of their own
+    first residual above inner_tol: the tolerance is relative to the residual at U^n, which is
+    larger. Measured at the commit: never frozen -0.30665; extrapolated -0.30610 (-0.18 %, 934
+    inner iterations); from U^n -0.30561 (-0.34 %, 1104). Cm_alpha, which the freeze hardly
+    touches, agrees to 0.02 % in both."""
     ref_h, ref = pitch(tmp_path / "never_frozen", limiter_freeze_inner=0, inner_tol=1e-5, inner_tol_transient=0.0)
     d = ref_h.data
     assert (d["res_final"] <= 1.01e-5 * d["res_initial"]).all()  # the reference is converged, every step
-    _, new = pitch(tmp_path / "extrapolated")  # the defaults
-    _, old = pitch(tmp_path / "from_Un", extrapolate=0, inner_tol=1e-3)
+    new_h, new = pitch(tmp_path / "extrapolated")  # the defaults
+    _, old = pitch(tmp_path / "from_Un", extrapolate=0)
     err_new = abs(new["damping_sum"] / ref["damping_sum"] - 1)
     err_old = abs(old["damping_sum"] / ref["damping_sum"] - 1)
-    assert err_new < 2e-3, f"extrapolated start: damping sum {err_new:.2%} off the never-frozen solution"
-    assert err_old > 2 * err_new, f"from U^n {err_old:.2%}, extrapolated {err_new:.2%}"
+    assert err_new < 2.5e-3, f"extrapolated start: damping sum {err_new:.2%} off the never-frozen solution"
+    assert err_old > 1.5 * err_new, f"from U^n {err_old:.2%}, extrapolated {err_new:.2%}"
     for c in (new, old):
         assert c["Cm_alpha"] == pytest.approx(ref["Cm_alpha"], rel=2e-4)
+    fitted = new_h.data.iloc[16:]
+    drop = fitted["res_final"] / fitted["res_initial"]
+    assert (drop > 1e-3).sum() >= 4, "the extrapolated steps should stop relative to the (larger) residual at U^n"

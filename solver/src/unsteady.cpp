@@ -1,6 +1,7 @@
 // Time-accurate phase: BDF2 (first step BDF1) dual time stepping on the motion table.
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -47,6 +48,26 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     upd.new_step();
     const bool bdf2 = has_prev;
     const double a0 = bdf2 ? 1.5 : 1.0, a1 = bdf2 ? 2.0 : 1.0, a2 = bdf2 ? 0.5 : 0.0;
+    // the limiter as in the step's first inner iteration (-1: the steady phase's, frozen all run)
+    S.limiter_frozen = cfg.limiter_freeze_inner < 0 && S.limiter_frozen;
+    // r_n: the step's residual at U^n, what a start from U^n begins with. inner_tol is relative to
+    // it whatever the start, so it asks the same of the step's solution (the better start just gets
+    // there sooner): relative to the extrapolated start's own, smaller first residual it would ask
+    // for more the better the extrapolation (ANF coarse alpha 20, 50 steps per cycle: +20 % inner
+    // iterations). One residual evaluation per step.
+    double r_n = 0;
+    if (bdf2 && cfg.extrapolate) {
+      S.residual(Un.data(), fr, cfg.order);
+#pragma omp parallel for schedule(static)
+      for (int c = 0; c < n; ++c) {
+        double v = mesh.vol[c] / dt;
+        for (int q = 0; q < 5; ++q) {
+          int i = 5 * c + q;
+          rhs[i] = -(S.Res[i] + v * ((a0 - a1) * Un[i] + a2 * Unm1[i]));
+        }
+      }
+      r_n = S.norm_rho(rhs.data());
+    }
     // initial guess
     if (bdf2 && cfg.extrapolate) {
 #pragma omp parallel for schedule(static)
@@ -91,7 +112,8 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       // state: a looser inner tolerance there (inner_tol_transient) costs no accuracy of the fit
       const double tol = (cfg.inner_tol_transient > 0 && step <= cfg.inner_transient_steps) ? cfg.inner_tol_transient
                                                                                            : cfg.inner_tol;
-      if ((k > 0 && r <= tol * r0) || k >= cfg.inner_max_iter) break;
+      // the larger of the two: where the extrapolation is worse than U^n, no more than from U^n
+      if ((k > 0 && r <= tol * std::max(r0, r_n)) || k >= cfg.inner_max_iter) break;
       upd.inner(U.data(), fr, cfg.order, dt, a0, r0, r, rhs.data(), dU.data());
       S.update(U.data(), dU.data());
       if (S.turbulent) {
