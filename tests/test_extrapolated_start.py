@@ -34,7 +34,10 @@ def test_extrapolated_start_freezes_the_limiter_near_the_step_solution(tmp_path)
     larger. Measured at the commit: never frozen -0.30665; extrapolated -0.30610 (-0.18 %, 934
     inner iterations); from U^n -0.30561 (-0.34 %, 1104). Cm_alpha, which the freeze hardly
     touches, agrees to 0.02 % in both."""
-    ref_h, ref = pitch(tmp_path / "never_frozen", limiter_freeze_inner=0, inner_tol=1e-5, inner_tol_transient=0.0)
+    # from U^n, so that res_initial is the residual inner_tol is relative to (never frozen, the start
+    # does not matter: -0.306649 from U^n, -0.306650 extrapolated)
+    ref_h, ref = pitch(tmp_path / "never_frozen", limiter_freeze_inner=0, inner_tol=1e-5, inner_tol_transient=0.0,
+                       extrapolate=0)
     d = ref_h.data
     assert (d["res_final"] <= 1.01e-5 * d["res_initial"]).all()  # the reference is converged, every step
     new_h, new = pitch(tmp_path / "extrapolated")  # the defaults
