@@ -55,19 +55,21 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     // there sooner): relative to the extrapolated start's own, smaller first residual it would ask
     // for more the better the extrapolation (ANF coarse alpha 20, 50 steps per cycle: +20 % inner
     // iterations). One residual evaluation per step.
-    double r_n = 0;
-    if (bdf2 && cfg.extrapolate) {
-      S.residual(Un.data(), fr, cfg.order);
+    // the unsteady residual of the step at W, -(R(W) + V (a0 W - a1 U^n + a2 U^(n-1)) / dt), into
+    // rhs (the inner update's right-hand side); returns its norm
+    auto step_residual = [&](const std::vector<double>& W) {
+      S.residual(W.data(), fr, cfg.order);
 #pragma omp parallel for schedule(static)
       for (int c = 0; c < n; ++c) {
         double v = mesh.vol[c] / dt;
         for (int q = 0; q < 5; ++q) {
           int i = 5 * c + q;
-          rhs[i] = -(S.Res[i] + v * ((a0 - a1) * Un[i] + a2 * Unm1[i]));
+          rhs[i] = -(S.Res[i] + v * (a0 * W[i] - a1 * Un[i] + a2 * Unm1[i]));
         }
       }
-      r_n = S.norm_rho(rhs.data());
-    }
+      return S.norm_rho(rhs.data());
+    };
+    const double r_n = (bdf2 && cfg.extrapolate) ? step_residual(Un) : 0.0;
     // initial guess
     if (bdf2 && cfg.extrapolate) {
 #pragma omp parallel for schedule(static)
@@ -89,16 +91,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       // -1: the limiter frozen by the steady phase stays for the whole run (the operator LFD linearises)
       S.limiter_frozen = (cfg.limiter_freeze_inner < 0 && S.limiter_frozen) ||
                          (cfg.limiter_freeze_inner > 0 && k >= cfg.limiter_freeze_inner);
-      S.residual(U.data(), fr, cfg.order);
-#pragma omp parallel for schedule(static)
-      for (int c = 0; c < n; ++c) {
-        double v = mesh.vol[c] / dt;
-        for (int q = 0; q < 5; ++q) {
-          int i = 5 * c + q;
-          rhs[i] = -(S.Res[i] + v * (a0 * U[i] - a1 * Un[i] + a2 * Unm1[i]));
-        }
-      }
-      r = S.norm_rho(rhs.data());
+      r = step_residual(U);
       if (S.turbulent) S.sa_residual();
       if (k == 0) {
         r0 = r;
