@@ -8,6 +8,8 @@ frozen (`limiter_freeze_inner = 0`), which on this case converges to 1e-5 every 
 BDF2 solution of the limited scheme itself, whatever the start."""
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from conftest import spec_with_settings
@@ -31,7 +33,7 @@ def test_extrapolated_start_freezes_the_limiter_near_the_step_solution(tmp_path)
     default extrapolated start lands within 0.25 % of the never-frozen solution in the damping
     sum, the start from U^n clearly further. The extrapolated steps stop at a drop of their own
     first residual above inner_tol: the tolerance is relative to the residual at U^n, which is
-    larger. Measured at the commit: never frozen -0.30665; extrapolated -0.30610 (-0.18 %, 934
+    larger. Measured at the commit: never frozen -0.30665; extrapolated -0.30610 (-0.18 %, 985
     inner iterations); from U^n -0.30561 (-0.34 %, 1104). Cm_alpha, which the freeze hardly
     touches, agrees to 0.02 % in both."""
     # from U^n, so that res_initial is the residual inner_tol is relative to (never frozen, the start
@@ -41,7 +43,7 @@ def test_extrapolated_start_freezes_the_limiter_near_the_step_solution(tmp_path)
     d = ref_h.data
     assert (d["res_final"] <= 1.01e-5 * d["res_initial"]).all()  # the reference is converged, every step
     new_h, new = pitch(tmp_path / "extrapolated")  # the defaults
-    _, old = pitch(tmp_path / "from_Un", extrapolate=0)
+    old_h, old = pitch(tmp_path / "from_Un", extrapolate=0)
     err_new = abs(new["damping_sum"] / ref["damping_sum"] - 1)
     err_old = abs(old["damping_sum"] / ref["damping_sum"] - 1)
     assert err_new < 2.5e-3, f"extrapolated start: damping sum {err_new:.2%} off the never-frozen solution"
@@ -51,3 +53,14 @@ def test_extrapolated_start_freezes_the_limiter_near_the_step_solution(tmp_path)
     fitted = new_h.data.iloc[16:]
     drop = fitted["res_final"] / fitted["res_initial"]
     assert (drop > 1e-3).sum() >= 4, "the extrapolated steps should stop relative to the (larger) residual at U^n"
+    # not from the transient's loose steps: steps whose U^n or U^(n-1) was converged only to
+    # inner_tol_transient start from U^n, so they are the U^n run's bit for bit; the first step from
+    # two tight steps is extrapolated (its first residual is smaller)
+    cfg = (tmp_path / "extrapolated" / "cases" / "pitch_a0" / "solver.cfg").read_text()
+    loose = int(re.search(r"^inner_transient_steps = (\d+)$", cfg, re.M).group(1))
+    assert loose > 0
+    a, b = new_h.data.iloc[: loose + 2], old_h.data.iloc[: loose + 2]
+    assert (a["res_initial"].to_numpy() == b["res_initial"].to_numpy()).all()
+    assert (a["Cm"].to_numpy() == b["Cm"].to_numpy()).all()
+    first = loose + 2  # 0-based row of step loose + 3
+    assert new_h.data["res_initial"].iloc[first] < 0.5 * old_h.data["res_initial"].iloc[first]

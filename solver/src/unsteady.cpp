@@ -69,9 +69,17 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       }
       return S.norm_rho(rhs.data());
     };
-    const double r_n = (bdf2 && cfg.extrapolate) ? step_residual(Un) : 0.0;
+    // extrapolate only from two steps converged to inner_tol: 2 U^n - U^(n-1) triples the error
+    // the transient's loose steps (inner_tol_transient) leave, and their few inner iterations do not
+    // take it out again (ANF medium, flap alpha 20: over 17 loose extrapolated steps the step
+    // residual grew tenfold, a hundredfold in the nose-tip cells, and the run diverged at step 18;
+    // from U^n it did not). U^0 of such a run is the loosened steady start (start_force_tol).
+    const bool loose_before =
+        cfg.inner_tol_transient > 0 && cfg.inner_transient_steps > 0 && step - 2 <= cfg.inner_transient_steps;
+    const bool extrapolated = bdf2 && cfg.extrapolate && !loose_before;
+    const double r_n = extrapolated ? step_residual(Un) : 0.0;
     // initial guess
-    if (bdf2 && cfg.extrapolate) {
+    if (extrapolated) {
 #pragma omp parallel for schedule(static)
       for (size_t i = 0; i < U.size(); ++i) U[i] = 2.0 * Un[i] - Unm1[i];
       // keep the guess physical
