@@ -114,8 +114,9 @@ class BundledSettings(BaseModel):
     limiter_freeze_inner: int = Field(
         5, ge=-1, description="dual time: limiter recomputed in the first k inner iterations of a step, then frozen (0 = never frozen; -1 = the steady phase's limiter for the whole run, the operator LFD linearises)")
     extrapolate: Literal[0, 1] = Field(
-        1, description="dual time: 1 = start each step from 2 U^n - U^(n-1), 0 = from U^n. The limiter is frozen after "
-        "limiter_freeze_inner iterations, at a state that depends on the start: from U^n the converged step keeps that "
+        1, description="dual time: 1 = start each step from 2 U^n - U^(n-1) (from U^n after the transient's loose "
+        "steps, inner_tol_transient), 0 = from U^n. The limiter is frozen after limiter_freeze_inner iterations, "
+        "at a state that depends on the start: from U^n the converged step keeps that "
         "error (thin plate 16 x 2: damping sum 0.34 % off the never-frozen solution, 0.18 % from the extrapolated "
         "start; ANF coarse 50 x 3: 19 % fewer inner iterations), docs/solver.md \"Start each step from the "
         "extrapolated state\"")
