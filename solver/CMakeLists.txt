@@ -33,6 +33,25 @@ target_link_libraries(fosc_core PUBLIC OpenMP::OpenMP_CXX)
 
 add_executable(fosc-solver ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
 target_link_libraries(fosc-solver PRIVATE fosc_core)
+# the commit the binary was built from, for `fosc-solver --version` and so every history's
+# solver_version (provenance): "+changes" when the solver sources differed from it, "unknown"
+# outside a git checkout. Taken at configure time (pip install and `make test-cpp` configure
+# each build); on main.cpp only, so a new commit recompiles one file.
+set(FOSC_BUILD_COMMIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=10 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                  OUTPUT_VARIABLE _commit OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc ERROR_QUIET)
+  if(_rc EQUAL 0 AND _commit)
+    set(FOSC_BUILD_COMMIT "${_commit}")
+    execute_process(COMMAND ${GIT_EXECUTABLE} diff --quiet HEAD -- solver CMakeLists.txt pyproject.toml
+                    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} RESULT_VARIABLE _dirty ERROR_QUIET)
+    if(NOT _dirty EQUAL 0)
+      set(FOSC_BUILD_COMMIT "${_commit}+changes")
+    endif()
+  endif()
+endif()
+target_compile_definitions(fosc-solver PRIVATE FOSC_BUILD_COMMIT="${FOSC_BUILD_COMMIT}")
 if(DEFINED SKBUILD_PLATLIB_DIR)
   install(TARGETS fosc-solver RUNTIME DESTINATION fosc/_bin)
 endif()

@@ -52,6 +52,24 @@ def solver_version() -> str:
     return BundledAdapter().available()[1]
 
 
+def assert_built_from_this_repository(version: str) -> None:
+    """solver_version names the commit the binary was built from (solver/CMakeLists.txt): one of
+    this checkout's history, so a result says which code made it ("+changes": built from solver
+    sources that differed from that commit)."""
+    import re
+    import subprocess
+    from pathlib import Path
+
+    m = re.fullmatch(r"fosc-solver \S+ \(commit ([0-9a-f]{10})(\+changes)?\)", version)
+    assert m, f"no build commit in {version!r}"
+    repo = Path(__file__).resolve().parents[1]
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode != 0:  # an unpacked source tree: no history to check the commit against
+        return
+    ancestor = subprocess.run(["git", "-C", str(repo), "merge-base", "--is-ancestor", m.group(1), "HEAD"])
+    assert ancestor.returncode == 0, f"the solver was built from {m.group(1)}, not from this checkout's history"
+
+
 def expected_kinematics(spec, mode: str, alpha0_deg: float):
     flow = spec.flow_state()
     omega = spec.omega
@@ -98,6 +116,7 @@ def test_run_case_writes_history_with_provenance(pitch10, anf_tiny_mesh, smoke):
     assert h.attrs["solver"] == "bundled" and h.attrs["source"] == "solver"
     assert h.attrs["solver_version"] == solver_version() and h.attrs["solver_version"].startswith("fosc-solver")
     assert h.attrs["mesh_hash"] == anf_tiny_mesh.hash
+    assert_built_from_this_repository(h.attrs["solver_version"])
     assert h.attrs["alpha0"] == pytest.approx(math.radians(10.0))
     assert h.attrs["omega"] == pytest.approx(smoke.omega)
     assert json.loads(h.attrs["case_spec"])["motion"]["alpha_deg"] == 10.0

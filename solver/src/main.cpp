@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (argc >= 2 && std::strcmp(argv[1], "--version") == 0) {
-      std::printf("fosc-solver %s\n", FOSC_VERSION);
+      std::printf("fosc-solver %s (commit %s)\n", FOSC_VERSION, FOSC_BUILD_COMMIT);
       return 0;
     }
     if (argc >= 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
