@@ -8,7 +8,6 @@ interrupted run resumes where it stopped. The store is rewritten atomically afte
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import platform
@@ -18,6 +17,7 @@ import time
 from pathlib import Path
 
 import fosc.solver_adapters as _adapters  # noqa: F401  (registers the solvers: the scripts load case specs)
+from fosc import provenance
 from fosc.history import now_iso
 from fosc.io import write_atomic
 
@@ -27,17 +27,9 @@ FOSC = [str(Path(sys.executable).parent / "fosc")]
 PRODUCTS = ("docs",)
 
 
-def _git(*args: str) -> str:
-    out = subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True)
-    return out.stdout if out.returncode == 0 else ""
-
-
 def code_state() -> dict:
     """The commit and a hash of the uncommitted changes to the code (tracked files outside docs/)."""
-    excludes = [f":(exclude){p}" for p in PRODUCTS]
-    diff = _git("diff", "HEAD", "--", ".", *excludes)
-    return {"commit": _git("rev-parse", "HEAD").strip() or "unknown",
-            "uncommitted_changes": hashlib.sha256(diff.encode()).hexdigest()[:12] if diff else ""}
+    return provenance.code_state(exclude=PRODUCTS)
 
 
 def _cpu_times() -> tuple[float, float]:

@@ -6,7 +6,11 @@ that lists them.
 """
 from __future__ import annotations
 
+import hashlib
 import math
+import subprocess
+from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -17,6 +21,31 @@ from fosc.io import write_json_atomic
 if TYPE_CHECKING:
     from fosc.adapter import CaseJob
     from fosc.spec import CaseSpec
+
+
+#: the source tree fosc runs from: a git checkout with an editable install (make setup)
+SOURCE_ROOT = Path(__file__).resolve().parent.parent
+
+
+def code_state(exclude: Sequence[str] = ()) -> dict[str, str]:
+    """The commit of the checkout fosc runs from ("unknown" if it is not one) and a short hash of
+    its uncommitted changes to tracked files outside `exclude` ("" if none)."""
+    if not (SOURCE_ROOT / ".git").exists() or not (SOURCE_ROOT / "pyproject.toml").exists():
+        return {"commit": "unknown", "uncommitted_changes": ""}
+
+    def git(*args: str) -> str:
+        out = subprocess.run(["git", *args], cwd=SOURCE_ROOT, capture_output=True, text=True)
+        return out.stdout if out.returncode == 0 else ""
+
+    diff = git("diff", "HEAD", "--", ".", *(f":(exclude){p}" for p in exclude))
+    return {"commit": git("rev-parse", "HEAD").strip() or "unknown",
+            "uncommitted_changes": hashlib.sha256(diff.encode()).hexdigest()[:12] if diff else ""}
+
+
+def fosc_commit() -> str:
+    """The history attribute `fosc_commit`: commit, "+" and the changes' hash when the code differed."""
+    state = code_state(exclude=("docs",))
+    return state["commit"] + (f"+{state['uncommitted_changes']}" if state["uncommitted_changes"] else "")
 
 
 def history_attributes(*, case: str, mode: str, alpha0: float, amplitude: float, omega: float,
@@ -38,6 +67,7 @@ def history_attributes(*, case: str, mode: str, alpha0: float, amplitude: float,
         "moment_reference": np.asarray(moment_reference, dtype=float),
         "cycles": cycles, "steps_per_cycle": steps_per_cycle, "transient_cycles": transient_cycles,
         "solver": solver, "solver_version": solver_version, "fosc_version": __version__,
+        "fosc_commit": fosc_commit(),
         "mesh_hash": mesh_hash, "case_spec": case_spec,
         "started": started, "finished": finished, "source": source,
     }

@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -38,6 +40,8 @@ def smoke():
     return load_spec("smoke")
 
 
+REPO = Path(__file__).resolve().parents[1]
+
 @pytest.fixture(scope="module")
 def pitch10(tmp_path_factory, anf_tiny_mesh, solver_available):
     """One real pitch case at alpha 10 deg, shared by the read-only checks below."""
@@ -57,16 +61,13 @@ def assert_built_from_this_repository(version: str) -> None:
     this checkout's history, so a result says which code made it ("+changes": built from solver
     sources that differed from that commit)."""
     import re
-    import subprocess
-    from pathlib import Path
 
     m = re.fullmatch(r"fosc-solver \S+ \(commit ([0-9a-f]{10})(\+changes)?\)", version)
     assert m, f"no build commit in {version!r}"
-    repo = Path(__file__).resolve().parents[1]
-    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True)
+    head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True)
     if head.returncode != 0:  # an unpacked source tree: no history to check the commit against
         return
-    ancestor = subprocess.run(["git", "-C", str(repo), "merge-base", "--is-ancestor", m.group(1), "HEAD"])
+    ancestor = subprocess.run(["git", "-C", str(REPO), "merge-base", "--is-ancestor", m.group(1), "HEAD"])
     assert ancestor.returncode == 0, f"the solver was built from {m.group(1)}, not from this checkout's history"
 
 
@@ -111,12 +112,14 @@ def test_run_case_writes_history_with_provenance(pitch10, anf_tiny_mesh, smoke):
     for key in ("case", "mode", "alpha0", "amplitude", "omega", "frequency_hz", "reduced_frequency",
                 "velocity", "reference_length", "reference_area", "moment_reference", "cycles",
                 "steps_per_cycle", "transient_cycles", "solver", "solver_version", "fosc_version",
-                "mesh_hash", "case_spec", "started", "finished", "source"):
+                "fosc_commit", "mesh_hash", "case_spec", "started", "finished", "source"):
         assert key in h.attrs, key
     assert h.attrs["solver"] == "bundled" and h.attrs["source"] == "solver"
     assert h.attrs["solver_version"] == solver_version() and h.attrs["solver_version"].startswith("fosc-solver")
     assert h.attrs["mesh_hash"] == anf_tiny_mesh.hash
     assert_built_from_this_repository(h.attrs["solver_version"])
+    head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    assert h.attrs["fosc_commit"].split("+")[0] == (head or "unknown")  # the code that wrote it
     assert h.attrs["alpha0"] == pytest.approx(math.radians(10.0))
     assert h.attrs["omega"] == pytest.approx(smoke.omega)
     assert json.loads(h.attrs["case_spec"])["motion"]["alpha_deg"] == 10.0
