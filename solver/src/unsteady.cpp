@@ -43,6 +43,11 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   if (!has_prev) Unm1 = Un;
   double tstart = now();
   long total_inner = 0;
+  // step s (0: the steady start, loosened by start_force_tol when there are such steps) stopped at
+  // inner_tol_transient: the transient cycles, which the fit drops, but their last quarter cycle
+  auto loose = [&](int s) {
+    return cfg.inner_tol_transient > 0 && cfg.inner_transient_steps > 0 && s <= cfg.inner_transient_steps;
+  };
   for (int step = nstart + 1; step <= cfg.n_steps; ++step) {
     Frame fr = frame_at(mt, step);
     upd.new_step();
@@ -74,9 +79,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     // take it out again (ANF medium, flap alpha 20: over 17 loose extrapolated steps the step
     // residual grew tenfold, a hundredfold in the nose-tip cells, and the run diverged at step 18;
     // from U^n it did not). U^0 of such a run is the loosened steady start (start_force_tol).
-    const bool loose_before =
-        cfg.inner_tol_transient > 0 && cfg.inner_transient_steps > 0 && step - 2 <= cfg.inner_transient_steps;
-    const bool extrapolated = bdf2 && cfg.extrapolate && !loose_before;
+    const bool extrapolated = bdf2 && cfg.extrapolate && !loose(step - 2);
     const double r_n = extrapolated ? step_residual(Un) : 0.0;
     // initial guess
     if (extrapolated) {
@@ -111,8 +114,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       }
       // the transient cycles (dropped by the fit) only have to bring the flow onto the periodic
       // state: a looser inner tolerance there (inner_tol_transient) costs no accuracy of the fit
-      const double tol = (cfg.inner_tol_transient > 0 && step <= cfg.inner_transient_steps) ? cfg.inner_tol_transient
-                                                                                           : cfg.inner_tol;
+      const double tol = loose(step) ? cfg.inner_tol_transient : cfg.inner_tol;
       // the larger of the two: where the extrapolation is worse than U^n, no more than from U^n
       if ((k > 0 && r <= tol * std::max(r0, r_n)) || k >= cfg.inner_max_iter) break;
       upd.inner(U.data(), fr, cfg.order, dt, a0, r0, r, rhs.data(), dU.data());
