@@ -6,6 +6,7 @@ that lists them.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import subprocess
@@ -42,8 +43,11 @@ def code_state(exclude: Sequence[str] = ()) -> dict[str, str]:
             "uncommitted_changes": hashlib.sha256(diff.encode()).hexdigest()[:12] if diff else ""}
 
 
+@functools.cache
 def fosc_commit() -> str:
-    """The history attribute `fosc_commit`: commit, "+" and the changes' hash when the code differed."""
+    """The history attribute `fosc_commit`: commit, "+" and the changes' hash when the code differed.
+    Once per process: the Python code that runs is what was imported, whatever is edited later (and
+    every history written, or built only to be fitted, would otherwise run git twice)."""
     state = code_state(exclude=("docs",))
     return state["commit"] + (f"+{state['uncommitted_changes']}" if state["uncommitted_changes"] else "")
 

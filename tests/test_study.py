@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -42,6 +43,13 @@ def smoke():
 
 REPO = Path(__file__).resolve().parents[1]
 
+
+def git_head() -> str:
+    """This checkout's commit ("" in an unpacked source tree)."""
+    out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True)
+    return out.stdout.strip() if out.returncode == 0 else ""
+
+
 @pytest.fixture(scope="module")
 def pitch10(tmp_path_factory, anf_tiny_mesh, solver_available):
     """One real pitch case at alpha 10 deg, shared by the read-only checks below."""
@@ -60,12 +68,9 @@ def assert_built_from_this_repository(version: str) -> None:
     """solver_version names the commit the binary was built from (solver/CMakeLists.txt): one of
     this checkout's history, so a result says which code made it ("+changes": built from solver
     sources that differed from that commit)."""
-    import re
-
     m = re.fullmatch(r"fosc-solver \S+ \(commit ([0-9a-f]{10})(\+changes)?\)", version)
     assert m, f"no build commit in {version!r}"
-    head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True)
-    if head.returncode != 0:  # an unpacked source tree: no history to check the commit against
+    if not git_head():  # an unpacked source tree: no history to check the commit against
         return
     ancestor = subprocess.run(["git", "-C", str(REPO), "merge-base", "--is-ancestor", m.group(1), "HEAD"])
     assert ancestor.returncode == 0, f"the solver was built from {m.group(1)}, not from this checkout's history"
@@ -118,8 +123,7 @@ def test_run_case_writes_history_with_provenance(pitch10, anf_tiny_mesh, smoke):
     assert h.attrs["solver_version"] == solver_version() and h.attrs["solver_version"].startswith("fosc-solver")
     assert h.attrs["mesh_hash"] == anf_tiny_mesh.hash
     assert_built_from_this_repository(h.attrs["solver_version"])
-    head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-    assert h.attrs["fosc_commit"].split("+")[0] == (head or "unknown")  # the code that wrote it
+    assert h.attrs["fosc_commit"].split("+")[0] == (git_head() or "unknown")  # the code that wrote it
     assert h.attrs["alpha0"] == pytest.approx(math.radians(10.0))
     assert h.attrs["omega"] == pytest.approx(smoke.omega)
     assert json.loads(h.attrs["case_spec"])["motion"]["alpha_deg"] == 10.0
