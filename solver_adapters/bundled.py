@@ -87,6 +87,11 @@ class BundledSettings(BaseModel):
         "steady_stall_drop) for this many iterations (0 = run to steady_max_iter; must be > steady_stall_window). "
         "ANF coarse alpha 35 and 75: no new low after iteration 235 of 800; ANF tiny first order: 194 iterations "
         "without one before it settled, docs/solver.md \"Give up on a stalled start\"")
+    steady_newton_restarts: int = Field(
+        2, ge=0, description="steady newton: restart the Newton stage's pseudo-time (SER from the current residual, local "
+        "CFL from cfl_min) when its residual made no new low for steady_stall_window iterations, at most this many times; "
+        "the settled test waits until the local CFL is back at cfl_max (0 = never; ANF medium alpha 20, docs/solver.md "
+        "\"Restart a stalled Newton stage\")")
     newton_cfl_start: float = Field(
         100.0, gt=0, description="steady newton: pseudo-time CFL at the switch, growing as res_switch / res (SER) ...")
     newton_cfl_max: float = Field(

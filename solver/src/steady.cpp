@@ -77,13 +77,9 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   double res = 0, tstart = now();
   int newton_failed = 0;  // Newton steps replaced by LU-SGS (this run, for the log)
   SteadyMonitor mon;
-  // a time-accurate case whose fit drops a transient cycle: that cycle absorbs what the start
-  // leaves (ANF coarse 16 x 2: settled at 1e-3 after 213 instead of 407 iterations, derivatives
-  // within 0.002 %), so its start stops at the looser start_force_tol
-  mon.tol = (cfg.unsteady && cfg.inner_transient_steps > 0 && cfg.start_force_tol > cfg.steady_force_tol &&
-             cfg.steady_force_tol > 0)
-                ? cfg.start_force_tol
-                : cfg.steady_force_tol;
+  // the loosened start of a case with a transient cycle (ANF coarse 16 x 2: settled at 1e-3 after
+  // 213 instead of 407 iterations, derivatives within 0.002 %)
+  mon.tol = start_loosened(cfg) ? cfg.start_force_tol : cfg.steady_force_tol;
   mon.window = cfg.steady_force_window;
   // steady_solver = newton (with linear_solver = lusgs; gmres takes Newton steps throughout):
   // LU-SGS until the second-order residual has dropped by newton_switch_drop or stalled, then
@@ -120,6 +116,12 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   // give up (steady_giveup_window): no new low of the second-order residual for that many iterations
   ProgressWatch watch;
   bool gave_up = false;
+  // the Newton stage's pseudo-time restart on a stall (steady_monitor.hpp NewtonRestart); the
+  // local CFL is reset only where it regrows (cfl_growth > 1)
+  NewtonRestart restarter;
+  restarter.max_restarts = newton_cfg ? cfg.steady_newton_restarts : 0;
+  restarter.window = cfg.steady_stall_window;
+  restarter.regrow = cfl_regrow_iters(cfg.cfl_min, cfg.cfl_max, cfg.cfl_growth);
   if (restart)
     replay_history(hist_path, it0, mon, stall_watch ? st.second_iter : 0, stall_keep, rwin, second_started ? st.second_iter : 0,
                    watch, cfg.steady_stall_drop);
@@ -202,10 +204,22 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
                     res_sa0 > 0 ? res_sa / res_sa0 : 0.0);
       mean_converged_said = true;
     }
-    // forces settled (second order only: the first-order rows in the window keep it open after the switch)
-    if (mon.add(co.c[0], co.c[2], co.c[4]) && second_started && cfg.steady_force_tol > 0) { settled = true; break; }
-    if (cfg.steady_giveup_window > 0 && second_started && cfg.steady_stall_drop > 0 &&
-        watch.add(it, res, cfg.steady_stall_drop) >= cfg.steady_giveup_window) {
+    // iterations since the last new low of the second-order residual (restart and give-up tests)
+    const int since_low = (second_started && cfg.steady_stall_drop > 0) ? watch.add(it, res, cfg.steady_stall_drop) : 0;
+    if (newton_cfg && st.newton && restarter.due(it, watch.best_iter)) {
+      restarter.restart(it);
+      st.res_switch = res;
+      upd.start_steady_newton(res);
+      if (cfg.cfl_growth > 1) std::fill(cflc.begin(), cflc.end(), cfg.cfl_min);
+      std::printf("iteration %d: no new residual low since iteration %d: pseudo-time restarted (SER from this residual, "
+                  "local CFL from cfl_min; restart %d of steady_newton_restarts %d)\n",
+                  it, watch.best_iter, restarter.done, restarter.max_restarts);
+    }
+    // forces settled (second order only: the first-order rows in the window keep it open after the
+    // switch); after a restart, only once the local CFL is back at cfl_max
+    if (!restarter.settling(it)) mon.restart();
+    else if (mon.add(co.c[0], co.c[2], co.c[4]) && second_started && cfg.steady_force_tol > 0) { settled = true; break; }
+    if (cfg.steady_giveup_window > 0 && since_low >= cfg.steady_giveup_window) {
       std::printf("iteration %d: no new residual low (by steady_stall_drop) since iteration %d: giving up (steady_giveup_window)\n",
                   it, watch.best_iter);
       gave_up = true;

@@ -63,3 +63,34 @@ struct ProgressWatch {
     return it - best_iter;
   }
 };
+
+// The Newton stage's pseudo-time restart (steady_newton_restarts). A limiter-frozen Newton stage
+// whose residual has made no new low for `window` (steady_stall_window) iterations sits in a
+// pseudo-time limit cycle at its SER CFL: ANF medium alpha 20, CA alternating 0.999 / 1.001 at
+// CFL 1000 from iteration 277, given up at 527; resumed from its checkpoint (local CFL from
+// cfl_min, SER from the residual there) the same start settled 75 iterations later
+// (docs/solver.md "Restart a stalled Newton stage"). A restart does that within the run. The local
+// CFL then needs `regrow` iterations to reach cfl_max again; the next restart and the settled test
+// wait for it (at CFL 5 the forces hardly move in a window: a restart without the wait "settled"
+// 20 iterations later with CA 0.9972 against 1.0013).
+struct NewtonRestart {
+  int max_restarts = 0, window = 50, regrow = 0;
+  int done = 0;           // restarts so far
+  int last = -1000000;    // the iteration of the last one
+  // best_iter: the iteration of the last new low (ProgressWatch)
+  bool due(int it, int best_iter) const {
+    return done < max_restarts && it - std::max(best_iter, last + regrow) >= window;
+  }
+  void restart(int it) {
+    ++done;
+    last = it;
+  }
+  // may this iteration's forces count towards the settled test?
+  bool settling(int it) const { return it >= last + regrow; }
+};
+
+// iterations for the local CFL to grow from cfl_min to cfl_max by cfl_growth per iteration
+inline int cfl_regrow_iters(double cfl_min, double cfl_max, double growth) {
+  if (!(growth > 1) || !(cfl_max > cfl_min)) return 0;
+  return (int)std::ceil(std::log(cfl_max / cfl_min) / std::log(growth));
+}

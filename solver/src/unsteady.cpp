@@ -43,9 +43,10 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   if (!has_prev) Unm1 = Un;
   double tstart = now();
   long total_inner = 0;
-  // step s (0: the steady start, loosened by start_force_tol when there are such steps) stopped at
-  // inner_tol_transient: the transient cycles, which the fit drops, but their last quarter cycle
+  // step s stopped at inner_tol_transient: the transient cycles, which the fit drops, but their
+  // last quarter cycle; s = 0 is the steady start, loose when start_force_tol loosened it
   auto loose = [&](int s) {
+    if (s <= 0) return start_loosened(cfg);
     return cfg.inner_tol_transient > 0 && cfg.inner_transient_steps > 0 && s <= cfg.inner_transient_steps;
   };
   for (int step = nstart + 1; step <= cfg.n_steps; ++step) {
@@ -126,13 +127,6 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       }
     }
     total_inner += k;
-    if (std::getenv("FOSC_DEBUG_MAXRES")) {
-      int cm = 0; double vm = 0;
-      for (int c = 0; c < n; ++c) { double v = std::fabs(rhs[5 * c]) / mesh.vol[c]; if (v > vm) { vm = v; cm = c; } }
-      int nb = 0; for (int h = mesh.hf_start[cm]; h < mesh.hf_start[cm + 1]; ++h) nb += mesh.hf_nb[h] < 0;
-      std::printf("maxres step %d cell %d (elem %d) nbnd %d x %.4f %.4f %.4f val %.3e\n", step, cm, mesh.orig[cm], nb,
-                  mesh.xc[3 * cm], mesh.xc[3 * cm + 1], mesh.xc[3 * cm + 2], vm);
-    }
     hist.row(step, mt.t[step], k, r0, r, S.forces());
     std::printf("PROGRESS %d %d %.6e\n", step, cfg.n_steps, r);
     std::fflush(stdout);

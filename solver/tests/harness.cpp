@@ -154,6 +154,7 @@ Config fixture_config(const std::string& mesh) {
   c.steady_stall_window = 50;
   c.steady_stall_drop = 0.1;
   c.steady_giveup_window = 0;
+  c.steady_newton_restarts = 0;
   c.inner_tol_transient = 0;
   c.start_force_tol = 0;
   c.inner_transient_steps = 0;

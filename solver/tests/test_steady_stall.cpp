@@ -49,3 +49,25 @@ FOSC_TEST(give_up_watch_counts_iterations_since_a_new_low_by_the_drop) {
   near.add(1, 1.0, 0.1);
   FOSC_CHECK(near.add(2, 0.95, 0.1) == 1 && near.best == 1.0, "5 % below the lowest is no new low at 10 %");
 }
+
+// The Newton stage's restart (NewtonRestart, steady_newton_restarts): due once the residual made no
+// new low for the window; a second restart waits for the local CFL's regrowth as well, and the
+// settled test sits out that regrowth.
+FOSC_TEST(newton_restart_waits_for_the_window_and_the_regrowth) {
+  NewtonRestart r;
+  r.max_restarts = 2;
+  r.window = 50;
+  r.regrow = cfl_regrow_iters(5.0, 100.0, 1.1);
+  FOSC_CHECK(r.regrow == 32, "5 -> 100 by 1.1 per iteration takes 32 iterations");
+  FOSC_CHECK(r.settling(1), "before any restart every iteration counts");
+  FOSC_CHECK(!r.due(326, 277) && r.due(327, 277), "the first restart: 50 iterations after the last new low");
+  r.restart(327);
+  FOSC_CHECK(!r.settling(358) && r.settling(359), "the settled test waits 32 iterations of regrowth");
+  FOSC_CHECK(!r.due(408, 277) && r.due(409, 277), "the next: 50 iterations after the regrowth, not after the low");
+  FOSC_CHECK(!r.due(409, 380), "a new low after the restart defers it");
+  r.restart(409);
+  FOSC_CHECK(!r.due(10000, 277), "no more than max_restarts");
+  NewtonRestart off;
+  FOSC_CHECK(!off.due(10000, 0), "steady_newton_restarts = 0: never");
+  FOSC_CHECK(cfl_regrow_iters(5.0, 100.0, 1.0) == 0, "a local CFL that does not regrow has no wait");
+}
