@@ -124,6 +124,21 @@ inline void jac_vec(const double* W, const double* n, double vn, double g, const
   dF[4] = dU[4] * q + dp * un + H * dq;
 }
 
+// second-order face value phi_c + theta grad . dx: theta = 1 unless the density or the pressure
+// would fall below 10 % of the cell's, then the theta that keeps them at 10 %. Continuous in the
+// states: the former fallback to the cell value where rho or p would not be positive switched the
+// face flux by a jump, and at alpha 45 (ANF coarse) a cluster of cells at a fin's trailing edge flipped
+// between two states every inner iteration, the step's residual stopping at 6 % of its first
+inline void reconstruct_face(const double* w, const double* gw, const double* dx, double* W) {
+  double d[5];
+  for (int k = 0; k < 5; ++k) d[k] = gw[3 * k] * dx[0] + gw[3 * k + 1] * dx[1] + gw[3 * k + 2] * dx[2];
+  double th = 1.0;
+  if (d[0] < -0.9 * w[0]) th = std::min(th, -0.9 * w[0] / d[0]);
+  if (d[4] < -0.9 * w[4]) th = std::min(th, -0.9 * w[4] / d[4]);
+  if (!std::isfinite(th)) th = 0.0;
+  for (int k = 0; k < 5; ++k) W[k] = w[k] + th * d[k];
+}
+
 inline double venkat(double d1, double d2, double eps2) {
   // d1: allowed max/min difference, d2: unlimited extrapolated difference (nonzero)
   double num = (d1 * d1 + eps2) * d2 + 2.0 * d2 * d2 * d1;

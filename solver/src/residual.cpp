@@ -12,15 +12,6 @@
 
 using namespace fosc;
 
-namespace {
-
-// second-order face value phi_c + grad . dx, or the cell value where rho or p would not be positive
-inline void reconstruct(const double* w, const double* gw, const double* dx, double* W) {
-  for (int k = 0; k < 5; ++k) W[k] = w[k] + gw[3 * k] * dx[0] + gw[3 * k + 1] * dx[1] + gw[3 * k + 2] * dx[2];
-  if (!(W[0] > 0 && W[4] > 0)) for (int k = 0; k < 5; ++k) W[k] = w[k];
-}
-
-}  // namespace
 
 // Characteristic far-field ghost state (Riemann invariants; supersonic in/out) for interior state WL.
 void Solver::farfield_state(const double* WL, const double* ni, double vn, double* WR) const {
@@ -255,8 +246,8 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
       const double* wl = Wp + 5 * L;
       const double* wr = Wp + 5 * R;
       if (second) {
-        reconstruct(wl, Gp + 15 * L, &m.fdxL[3 * f], WL);
-        reconstruct(wr, Gp + 15 * R, &m.fdxR[3 * f], WR);
+        reconstruct_face(wl, Gp + 15 * L, &m.fdxL[3 * f], WL);
+        reconstruct_face(wr, Gp + 15 * R, &m.fdxR[3 * f], WR);
       } else {
         for (int k = 0; k < 5; ++k) { WL[k] = wl[k]; WR[k] = wr[k]; }
       }
@@ -272,7 +263,7 @@ void Solver::residual(const double* U, const Frame& fr, int order) {
       double WL[5], WR[5];
       const double* wl = Wp + 5 * L;
       if (second) {
-        reconstruct(wl, Gp + 15 * L, &m.fdxL[3 * f], WL);
+        reconstruct_face(wl, Gp + 15 * L, &m.fdxL[3 * f], WL);
       } else {
         for (int k = 0; k < 5; ++k) WL[k] = wl[k];
       }
