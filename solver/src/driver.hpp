@@ -78,7 +78,6 @@ inline Frame frame_at(const MotionTable& mt, int n) {
   return make_frame(mt.th[n], mt.thd[n], d, v);
 }
 
-// diverged: not finite or grown by 1e8 over the reference residual of the phase
 // A time-accurate case whose fit drops a transient cycle (inner_transient_steps > 0): that cycle
 // absorbs what the steady start leaves, so the start stops at the looser start_force_tol. The one
 // test of it: the steady phase's force tolerance and the dual time's "U^0 is a loose state"
@@ -87,6 +86,7 @@ inline bool start_loosened(const Config& c) {
   return c.unsteady && c.inner_transient_steps > 0 && c.start_force_tol > c.steady_force_tol && c.steady_force_tol > 0;
 }
 
+// diverged: not finite or grown by 1e8 over the reference residual of the phase
 inline bool diverged(double r, double ref) { return !std::isfinite(r) || (ref > 0 && r > 1e8 * ref); }
 
 inline double now() {

@@ -12,7 +12,6 @@
 
 using namespace fosc;
 
-
 // Characteristic far-field ghost state (Riemann invariants; supersonic in/out) for interior state WL.
 void Solver::farfield_state(const double* WL, const double* ni, double vn, double* WR) const {
   // flux_jacobian.hpp: the same function gives its Jacobian; viscous flow: pressure outlet
