@@ -6,7 +6,8 @@
    within 1 % of the fully resolved one (200 steps per cycle, 3 cycles, as the reference work);
 3. peak memory per cell;
 4. (issue 4) OpenFOAM on the same coarse mesh, same case: wall time and damping sum, as ratios;
-5. the fast path (benchmarks/bench_fast.py): the steady start and the LFD's three modes.
+5. the fast path (benchmarks/bench_fast.py): the steady start, the LFD's three modes, and the inner
+   iterations per physical step of the alpha-0 pitching case.
 
 Results accumulate in docs/bench/results.json, each with its provenance (commit, date, machine
 load at start and end; benchmarks/common.py): a record of other code is measured again, not
@@ -378,6 +379,7 @@ def main() -> None:
         for level in args.levels.split(","):
             bench_fast.steady_start(store, level)
             bench_fast.lfd_three_modes(store, level)
+            bench_fast.time_domain_inner(store, level)
             write_report(store)
     if args.only in (None, "openfoam"):
         compare_openfoam(store)

@@ -6,6 +6,9 @@ frequency domain (docs/lfd.md) on the ANF at alpha 0, as a user runs them.
   lfd/<level>     `fosc sweep --alphas 0 --modes pitch,plunge,flap --method lfd --threads 2`, then the
                   derivatives of each mode: wall time of the whole command (meshing included: the
                   study is new), the steady start, GMRES iterations per mode
+  inner/<level>   `fosc run --mode pitch --alpha 0 --threads 2` with the spec's protocol (50 steps per
+                  cycle): inner iterations per physical step (median, mean, steps at inner_max_iter,
+                  of all steps and of the fitted ones), the derivatives, wall time
 """
 from __future__ import annotations
 
@@ -80,6 +83,39 @@ def lfd_three_modes(store: Store, level: str) -> None:
     say(f"  {wall:.0f} s; damping sum {rec['damping_sum']:.2f}, Cm_alpha {rec['Cm_alpha_pitch']:.3f}")
 
 
+def time_domain_inner(store: Store, level: str) -> None:
+    """Issue 8's inner-iteration item: the pitching case at alpha 0 as a user runs it."""
+    key = f"inner/{level}"
+    if store.has(key):
+        return
+    import numpy as np
+
+    from fosc.fit import fit_case
+    from fosc.history import read_history
+    from fosc.layout import Study
+    from fosc.solver_adapters.bundled import BundledSettings
+
+    study = RUNS / f"inner-td-{level}"
+    say(f"time domain: ANF {level}, alpha 0, pitching, the spec's protocol")
+    fosc("mesh", "--case", ANF, "--level", level, "--study", str(_fresh(study)))  # meshing not timed
+    started = start_record()
+    wall = fosc("run", "--case", ANF, "--mode", "pitch", "--alpha", "0", "--level", level, "--threads", "2",
+                "--study", str(study), log=study / "bench.log")
+    h = read_history(Study(study).history_path("pitch_a0"))
+    fit = fit_case(h)
+    its = h.data["inner_iters"].to_numpy()
+    t = h.data["time"].to_numpy()
+    fitted = its[(t >= fit.t_start) & (t <= fit.t_end)]
+    cap = BundledSettings().inner_max_iter
+    rec = {"level": level, "cli_wall_s": wall, "steps": int(len(its)), "inner_median": float(np.median(its)),
+           "inner_mean": float(its.mean()), "at_cap": int((its >= cap).sum()), "fitted_steps": int(len(fitted)),
+           "fitted_median": float(np.median(fitted)), "fitted_at_cap": int((fitted >= cap).sum()),
+           "inner_force_tol": BundledSettings().inner_force_tol,
+           "Cm_alpha": float(fit.coefficients["Cm_alpha"]), "damping_sum": float(fit.coefficients["damping_sum"])}
+    store.put(key, rec, started)
+    say(f"  median {rec['inner_median']:.0f} inner iterations, {rec['at_cap']} at the cap, {wall:.0f} s")
+
+
 def report_lines(store: Store) -> list[str]:
     lines = []
     steady = [v for k, v in sorted(store.data.items()) if k.startswith("steady/")]
@@ -107,4 +143,15 @@ def report_lines(store: Store) -> list[str]:
                          f"{v['Cm_alpha_pitch']:.3f} | {v['damping_sum']:.2f} | {v['Cmq']:.2f} | {v['Cm_alphadot']:.3f} | "
                          f"{v['cli_wall_s']:.0f} |")
         lines += ["", describe_provenance(lfd), ""]
+    inner = [v for k, v in sorted(store.data.items()) if k.startswith("inner/")]
+    if inner:
+        lines += ["## Inner iterations per physical step: ANF, alpha 0, pitching, 2 threads", "",
+                  "Command: `fosc run --mode pitch --alpha 0 --level L --threads 2` (the spec's 50 steps per cycle; mesh "
+                  "built beforehand, not timed). Issue 8 asks for a median of at most 8 on medium, none at the cap.", "",
+                  "| mesh | steps | median (mean) | at the cap | fitted steps: median, at the cap | inner_force_tol | "
+                  "Cm_alpha | damping sum | wall [s] |", "|---|---|---|---|---|---|---|---|---|"]
+        lines += [f"| ANF {v['level']} | {v['steps']} | {v['inner_median']:.0f} ({v['inner_mean']:.1f}) | {v['at_cap']} | "
+                  f"{v['fitted_median']:.0f}, {v['fitted_at_cap']} of {v['fitted_steps']} | {v['inner_force_tol']:g} | "
+                  f"{v['Cm_alpha']:.3f} | {v['damping_sum']:.2f} | {v['cli_wall_s']:.0f} |" for v in inner]
+        lines += ["", describe_provenance(inner), ""]
     return lines

@@ -131,6 +131,8 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"inner_tol_transient", real(&Config::inner_tol_transient)},
       {"start_force_tol", real(&Config::start_force_tol)},
       {"inner_transient_steps", integer(&Config::inner_transient_steps)},
+      {"inner_force_tol", real(&Config::inner_force_tol)},
+      {"inner_force_window", integer(&Config::inner_force_window)},
       {"cfl_inner", real(&Config::cfl_inner)},
       {"limiter_freeze_inner", integer(&Config::limiter_freeze_inner)},
       {"extrapolate", integer(&Config::extrapolate)},
@@ -245,6 +247,9 @@ void check_config(const Config& c) {
     throw FoscError(2, "config key 'inner_tol_transient' must be in [0, 1) (0 = inner_tol)");
   if (!(c.start_force_tol >= 0)) throw FoscError(2, "config key 'start_force_tol' must be >= 0 (0 = steady_force_tol)");
   if (c.inner_transient_steps < 0) throw FoscError(2, "config key 'inner_transient_steps' must be >= 0");
+  if (!(c.inner_force_tol >= 0 && c.inner_force_tol < 1))
+    throw FoscError(2, "config key 'inner_force_tol' must be in [0, 1) (0 = residual criterion only)");
+  if (c.inner_force_window < 1) throw FoscError(2, "config key 'inner_force_window' must be >= 1");
   if (!(c.cfl_inner > 0)) throw FoscError(2, "config key 'cfl_inner' must be > 0");
   if (c.restart != 0 && c.restart != 1) throw FoscError(2, "config key 'restart' must be 0 or 1");
   if (c.checkpoint_every < 1) throw FoscError(2, "config key 'checkpoint_every' must be >= 1");

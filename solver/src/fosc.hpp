@@ -74,6 +74,8 @@ struct Config {
   double inner_tol, cfl_inner;
   double inner_tol_transient;      // inner_tol of the first inner_transient_steps steps (0 = inner_tol)
   int inner_transient_steps;       // ... the steps of the transient cycles the fit drops
+  double inner_force_tol;          // a step also ends once CN, Cm settled: spread <= tol * max(|CA|,|CN|,|Cm|) (0 = off)
+  int inner_force_window;          // ... over this many inner iterations (with the limiter frozen)
   int limiter_freeze_inner;        // freeze after this many inner iterations of a step (0 = never)
   int extrapolate;                 // initial guess of a physical step: 1 = linear extrapolation
   // implicit update

@@ -1,6 +1,7 @@
 // "Stop on what matters": the steady start ends when the residual criterion is met OR the forces
 // and moments have settled, whichever comes first; a start that does neither is reported as
-// unsteady. Settled: over the last `window` iterations (window + 1 values) the spread max - min of
+// unsteady. The inner iterations of a physical step use the same test (inner_force_tol, over
+// inner_force_window iterations: unsteady.cpp). Settled: over the last `window` iterations (window + 1 values) the spread max - min of
 // CN and of Cm is at most tol * scale, scale = max(|CA|, |CN|, |Cm|) of the latest iteration (at
 // alpha 0 CN and Cm are ~0, so their own magnitude is no scale; the axial force is never small
 // for a body in supersonic flow). Only second-order iterations count (the window restarts when

@@ -6,6 +6,7 @@
 
 #include "driver.hpp"
 #include "krylov.hpp"
+#include "steady_monitor.hpp"
 
 void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt, double dt, const Checkpoint* restart,
                          std::vector<double>& Un) {
@@ -42,6 +43,19 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   if (!has_prev) Unm1 = Un;
   double tstart = now();
   long total_inner = 0;
+  // how the steps ended: on the residual, on the forces (inner_force_tol), at inner_max_iter
+  int ended_res = 0, ended_forces = 0, ended_cap = 0;
+  std::vector<int> inner_counts;
+  // "Stop on what matters", per step: the step's inner iterations also end once CN and Cm have
+  // settled (the steady start's test over a short window). Where one cell holds the residual up
+  // the moment has long converged: ANF medium alpha 30, pitching, 50 steps per cycle: the steps
+  // of the last cycle stop at the cap of 50 with the residual at 1.1-1.2e-3 of the first (55 % of
+  // it in one wake cell) while Cm moved by 1e-6 per iteration from iteration ~25 (docs/solver.md
+  // "Inner iterations stop on the forces"). Counted only with the step's limiter frozen: the
+  // freeze changes the state the iterations converge to.
+  SteadyMonitor inner_mon;
+  inner_mon.tol = cfg.inner_force_tol;
+  inner_mon.window = cfg.inner_force_window;
   // step s stopped at inner_tol_transient: the transient cycles, which the fit drops, but their
   // last quarter cycle; s = 0 is the steady start, loose when start_force_tol loosened it
   auto loose = [&](int s) {
@@ -97,6 +111,8 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     }
     double r0 = 0, r = 0;
     int k = 0;
+    inner_mon.restart();
+    bool settled = false;
     for (;; ++k) {
       // limiter: recomputed in the first limiter_freeze_inner inner iterations of the step, then frozen
       // -1: the limiter frozen by the steady phase stays for the whole run (the operator LFD linearises)
@@ -115,8 +131,18 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       // the transient cycles (dropped by the fit) only have to bring the flow onto the periodic
       // state: a looser inner tolerance there (inner_tol_transient) costs no accuracy of the fit
       const double tol = loose(step) ? cfg.inner_tol_transient : cfg.inner_tol;
+      if (cfg.inner_force_tol > 0 && (cfg.limiter_freeze_inner <= 0 || k >= cfg.limiter_freeze_inner)) {
+        const Coeffs co = S.forces();
+        settled = inner_mon.add(co.c[0], co.c[2], co.c[4]);
+      }
       // the larger of the two: where the extrapolation is worse than U^n, no more than from U^n
-      if ((k > 0 && r <= tol * std::max(r0, r_n)) || k >= cfg.inner_max_iter) break;
+      const bool converged = k > 0 && r <= tol * std::max(r0, r_n);
+      if (converged || settled || k >= cfg.inner_max_iter) {
+        if (converged) ++ended_res;
+        else if (settled) ++ended_forces;
+        else ++ended_cap;
+        break;
+      }
       upd.inner(U.data(), fr, cfg.order, dt, a0, r0, r, rhs.data(), dU.data());
       S.update(U.data(), dU.data());
       if (S.turbulent) {
@@ -126,6 +152,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       }
     }
     total_inner += k;
+    inner_counts.push_back(k);
     hist.row(step, mt.t[step], k, r0, r, S.forces());
     std::printf("PROGRESS %d %d %.6e\n", step, cfg.n_steps, r);
     std::fflush(stdout);
@@ -149,6 +176,12 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   int nst = cfg.n_steps - nstart;
   std::printf("time-accurate phase: %d steps, %.2f inner iterations per step, %.2f s\n", nst,
               nst > 0 ? (double)total_inner / nst : 0.0, el);
+  if (nst > 0) {
+    std::nth_element(inner_counts.begin(), inner_counts.begin() + nst / 2, inner_counts.end());
+    std::printf("inner iterations: median %d; %d steps ended on the residual (inner_tol), %d on the forces "
+                "(inner_force_tol), %d at inner_max_iter\n",
+                inner_counts[nst / 2], ended_res, ended_forces, ended_cap);
+  }
   Krylov* K = upd.krylov();
   if (K && nst > 0)
     std::printf("krylov (time-accurate): %.2f GMRES iterations and %.2f residual evaluations per step\n",

@@ -158,6 +158,8 @@ Config fixture_config(const std::string& mesh) {
   c.inner_tol_transient = 0;
   c.start_force_tol = 0;
   c.inner_transient_steps = 0;
+  c.inner_force_tol = 0;
+  c.inner_force_window = 3;
   c.newton_cfl_start = 100.0;
   c.newton_cfl_max = 1000.0;
   c.steady_force_tol = 1e-5;
