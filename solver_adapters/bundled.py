@@ -116,9 +116,11 @@ class BundledSettings(BaseModel):
         "quarter cycle (0 = inner_tol everywhere; ANF coarse 16 x 2: 27 % fewer inner iterations, Cm_alpha and damping "
         "sum within 0.03 %, docs/solver.md \"The transient cycle costs less\")")
     inner_force_tol: float = Field(
-        0.0, ge=0, lt=1, description="dual time: a step's inner iterations also end once CN and Cm have settled, spread "
+        1e-5, ge=0, lt=1, description="dual time: a step's inner iterations also end once CN and Cm have settled, spread "
         "over the last inner_force_window iterations (limiter frozen) <= tol x max(|CA|, |CN|, |Cm|), whichever of this "
-        "and inner_tol comes first (0 = inner_tol only; docs/solver.md \"Inner iterations stop on the forces\")")
+        "and inner_tol comes first (0 = inner_tol only; ANF medium alpha 30 pitching 50 x 3: 62 % fewer inner "
+        "iterations, steps at the cap 103 -> 2, derivatives within 0.04 %; docs/solver.md \"Inner iterations stop on "
+        "the forces\")")
     inner_force_window: int = Field(3, ge=1, description="dual time: inner iterations of the force-settling window")
     cfl_inner: float = Field(100.0, gt=0, description="dual time: pseudo-time CFL of the inner iterations")
     limiter_freeze_inner: int = Field(

@@ -22,7 +22,8 @@ pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("solver_available")]
 
 
 def pitch(study, **settings):
-    spec = apply_overrides(spec_with_settings("plate", inner_max_iter=300, **settings), level="tiny", cycles=2,
+    # the residual criterion alone (inner_force_tol = 0): these tests pin where it stops the steps
+    spec = apply_overrides(spec_with_settings("plate", inner_max_iter=300, inner_force_tol=0.0, **settings), level="tiny", cycles=2,
                            steps_per_cycle=16, transient_cycles=1, periodic_tol=0.0, threads=1)
     h = read_history(run_case(spec, "pitch", 0.0, study).history)
     return h, fit_case(h).coefficients

@@ -21,7 +21,9 @@ LOOSE = STEPS - STEPS // 4  # the transient steps at inner_tol_transient (fosc.c
 def pitch(study, **settings):
     # from U^n (extrapolate = 0): then the history's res_initial is the residual the tolerances are
     # relative to (from the extrapolated start they are relative to the larger residual at U^n)
-    spec = apply_overrides(spec_with_settings("plate", inner_max_iter=100, extrapolate=0, **settings), level="tiny", cycles=2,
+    # the residual criterion alone (inner_force_tol = 0): the test pins where it stops the steps
+    spec = apply_overrides(spec_with_settings("plate", inner_max_iter=100, extrapolate=0, inner_force_tol=0.0,
+                                              **settings), level="tiny", cycles=2,
                            steps_per_cycle=STEPS, transient_cycles=1, periodic_tol=0.0, threads=1)
     h = read_history(run_case(spec, "pitch", 0.0, study).history)
     return h, fit_case(h)
