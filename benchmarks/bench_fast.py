@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import time
 
-from common import REPO, Store, describe_provenance, fosc, say, start_record
+from common import REPO, Store, case_setting, describe_provenance, fosc, say, start_record
 
 RUNS = REPO / "bench-runs"
 ANF = str(REPO / "cases" / "anf.toml")
@@ -30,20 +30,26 @@ def _fresh(study):
     return study
 
 
+def _run_alpha0(study, mode: str, level: str):
+    """`fosc run --mode <mode> --alpha 0 --threads 2` of the ANF in a new study, as a user runs it, the
+    mesh built beforehand (not timed): (start record, wall time, history)."""
+    from fosc.history import read_history
+    from fosc.layout import Study
+
+    fosc("mesh", "--case", ANF, "--level", level, "--study", str(_fresh(study)))
+    started = start_record()
+    wall = fosc("run", "--case", ANF, "--mode", mode, "--alpha", "0", "--level", level, "--threads", "2",
+                "--study", str(study), log=study / "bench.log")
+    return started, wall, read_history(Study(study).history_path(f"{mode}_a0"))
+
+
 def steady_start(store: Store, level: str) -> None:
     key = f"steady/{level}"
     if store.has(key):
         return
-    from fosc.history import read_history
-    from fosc.layout import Study
-
     study = RUNS / f"steady-{level}"
     say(f"steady start: ANF {level}, alpha 0")
-    fosc("mesh", "--case", ANF, "--level", level, "--study", str(_fresh(study)))  # meshing not timed
-    started = start_record()
-    wall = fosc("run", "--case", ANF, "--mode", "steady", "--alpha", "0", "--level", level, "--threads", "2",
-                "--study", str(study), log=study / "bench.log")
-    h = read_history(Study(study).history_path("steady_a0"))
+    started, wall, h = _run_alpha0(study, "steady", level)
     last = h.data.iloc[-1]
     status = json.loads((study / "cases" / "steady_a0" / "steady.json").read_text())
     rec = {"level": level, "cli_wall_s": wall, "status": status["status"], "iterations": int(status["iterations"]),
@@ -91,26 +97,18 @@ def time_domain_inner(store: Store, level: str) -> None:
     import numpy as np
 
     from fosc.fit import fit_case
-    from fosc.history import read_history
-    from fosc.layout import Study
-    from fosc.solver_adapters.bundled import BundledSettings
 
-    study = RUNS / f"inner-td-{level}"
     say(f"time domain: ANF {level}, alpha 0, pitching, the spec's protocol")
-    fosc("mesh", "--case", ANF, "--level", level, "--study", str(_fresh(study)))  # meshing not timed
-    started = start_record()
-    wall = fosc("run", "--case", ANF, "--mode", "pitch", "--alpha", "0", "--level", level, "--threads", "2",
-                "--study", str(study), log=study / "bench.log")
-    h = read_history(Study(study).history_path("pitch_a0"))
+    started, wall, h = _run_alpha0(RUNS / f"inner-td-{level}", "pitch", level)
     fit = fit_case(h)
     its = h.data["inner_iters"].to_numpy()
     t = h.data["time"].to_numpy()
     fitted = its[(t >= fit.t_start) & (t <= fit.t_end)]
-    cap = BundledSettings().inner_max_iter
+    cap = int(case_setting(h, "inner_max_iter"))
     rec = {"level": level, "cli_wall_s": wall, "steps": int(len(its)), "inner_median": float(np.median(its)),
            "inner_mean": float(its.mean()), "at_cap": int((its >= cap).sum()), "fitted_steps": int(len(fitted)),
            "fitted_median": float(np.median(fitted)), "fitted_at_cap": int((fitted >= cap).sum()),
-           "inner_force_tol": BundledSettings().inner_force_tol,
+           "inner_force_tol": float(case_setting(h, "inner_force_tol")),
            "Cm_alpha": float(fit.coefficients["Cm_alpha"]), "damping_sum": float(fit.coefficients["damping_sum"])}
     store.put(key, rec, started)
     say(f"  median {rec['inner_median']:.0f} inner iterations, {rec['at_cap']} at the cap, {wall:.0f} s")

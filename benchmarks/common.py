@@ -125,5 +125,14 @@ def fosc(*args: str, log: Path | None = None) -> float:
     return wall
 
 
+def case_setting(h, key: str):
+    """A bundled-solver setting as the case of history `h` ran with it: its spec's [solver.settings],
+    else the adapter's default (solver_adapters/bundled.py BundledSettings)."""
+    from fosc.solver_adapters.bundled import BundledSettings
+
+    spec = json.loads(h.attrs["case_spec"])
+    return spec.get("solver", {}).get("settings", {}).get(key, getattr(BundledSettings(), key))
+
+
 def say(msg: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)

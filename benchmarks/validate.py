@@ -33,7 +33,7 @@ from fosc.io import write_atomic
 from fosc.verification import ANF_RANS_ALPHA0
 
 import validate_viscous
-from common import REPO, Store, describe_provenance, fosc, say, start_record
+from common import REPO, Store, case_setting, describe_provenance, fosc, say, start_record
 
 RUNS = REPO / "validation-runs"
 STORE = REPO / "docs" / "validation" / "results.json"
@@ -156,11 +156,8 @@ def galilean(store: Store, level: str, w_over_v: float = 0.05) -> None:
 
 def inner_convergence(h) -> dict:
     """Mean inner iterations per time step and the share of steps that stopped at inner_max_iter."""
-    from fosc.solver_adapters.bundled import BundledSettings
-
     its = h.data["inner_iters"].to_numpy()
-    spec = json.loads(h.attrs["case_spec"])
-    cap = int(spec.get("solver", {}).get("settings", {}).get("inner_max_iter", BundledSettings().inner_max_iter))
+    cap = int(case_setting(h, "inner_max_iter"))
     return {"inner_iters_mean": float(its.mean()), "inner_capped_fraction": float((its >= cap).mean())}
 
 
