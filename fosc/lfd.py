@@ -180,6 +180,17 @@ RECORD_COLUMNS = ("time", "Cm", "CN", "CA", "Cm_hat_re", "Cm_hat_im", "CN_hat_re
 FIT_TYPE = "lfd"
 
 
+#: what the solver's LFD linearises, per flow model (record attribute lfd_linearises). With SA the
+#: turbulence is frozen: nu_tilde stays at its steady value (the eddy viscosity still follows the
+#: density and the molecular viscosity of the perturbed state); the SA equation itself is not
+#: linearised (docs/lfd.md "Viscous flow").
+LINEARISED = {
+    "euler": "the Euler residual",
+    "laminar": "the Navier-Stokes residual (no-slip walls moving with the body)",
+    "sa": "the RANS mean-flow residual with nu_tilde frozen at the steady state (frozen turbulence)",
+}
+
+
 def record(result_row: Mapping) -> tuple[pd.DataFrame, dict]:
     """The history-like record of one mode from a row of lfd_result.csv: (data, extra attrs).
     data has one row at time 0: the steady coefficients (Cm, CN, CA) and the complex amplitudes;

@@ -138,7 +138,8 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
             data, extra = lfd.record(row)
             mjob = make_job(specs[m], study, mesh, threads)
             attrs = solver_history_attributes(specs[m], mjob, raw.solver_version, started, finished)
-            attrs.update(extra, lfd_case=job.name, method_requested=method)
+            attrs.update(extra, lfd_case=job.name, method_requested=method,
+                         lfd_linearises=lfd.LINEARISED[specs[m].flow.model])
             how = f"linear solve {row['status']} in {int(row['gmres_iters'])} GMRES iterations"
             if m in composed:
                 attrs["lfd_composed_from"] = lfd.composition_text(composed[m])

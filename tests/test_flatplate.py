@@ -183,9 +183,6 @@ def test_model_option_offers_the_flow_models():
     (["run", "--case", "flatplate-laminar", "--mode", "pitch"], "steady problem only"),
     (["sweep", "--case", "flatplate-sa", "--modes", "steady,plunge"], "steady problem only"),
     (["run", "--model", "kepsilon"], "model"),
-    (["run", "--case", "smoke", "--mode", "pitch", "--method", "lfd", "--model", "laminar"],
-     "linearised frequency domain linearises the Euler equations only"),
-    (["sweep", "--case", "smoke", "--method", "auto", "--model", "sa"], "Euler equations only"),
 ])
 def test_bad_flow_model_use_exits_2_and_writes_nothing(tmp_path, args, text):
     st = tmp_path / "st"

@@ -203,16 +203,20 @@ def test_lfd_records_go_through_separate_unchanged(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.usefixtures("solver_available")
-def test_anf_lfd_equals_the_time_domain_on_a_tiny_mesh(tmp_path, mesh_cache):
+@pytest.mark.parametrize("model", ["euler", "laminar"])
+def test_anf_lfd_equals_the_time_domain_on_a_tiny_mesh(tmp_path, mesh_cache, model):
     """ANF tiny (8199 cells), first order (a smooth operator: no limiter), pitching 1 deg at
     k = 0.0898, 12 steps per cycle: the time-accurate run from the converged steady state and the
     LFD with BDF2's symbol of that step solve the same discrete equations (to the inner tolerance
-    and the amplitude's non-linearity): within 0.5 %."""
+    and the amplitude's non-linearity): within 0.5 %, inviscid and with the Navier-Stokes terms
+    (laminar, no-slip walls moving with the body: the viscous fluxes and the wall velocity are in
+    the linearised residual and in its motion derivative)."""
     settings = {"order": 1, "steady_max_iter": 1500, "steady_tol": 1e-5}
-    spec, job = real_job("smoke", "steady", 0.0, tmp_path / "lfd", mesh_cache)
+    spec, job = real_job("smoke", "steady", 0.0, tmp_path / "lfd", mesh_cache, model=model)
     job.solver_settings = {**job.solver_settings, **settings}
     steps = 12
-    spec_t, job_t = real_job("smoke", "pitch", 0.0, tmp_path / "td", mesh_cache, cycles=2, steps_per_cycle=steps)
+    spec_t, job_t = real_job("smoke", "pitch", 0.0, tmp_path / "td", mesh_cache, cycles=2, steps_per_cycle=steps,
+                             model=model)
     kins = _kinematics(job, spec_t, ["pitch"])
     res = _run_lfd(job, kins, dt=float(job_t.dt))
     assert res.loc["pitch", "steady_status"] in ("converged", "settled")
@@ -326,3 +330,33 @@ def test_flap_motion_is_pitch_minus_plunge_and_nothing_else_composes(alpha0_deg)
     assert composition({"flap": kins["flap"], "pitch": kins["pitch"]}) == {}
     other = {**kins, "flap": Kinematics.for_mode("flap", a0, A, 1.5 * w, V)}
     assert composition(other) == {}
+
+
+def test_every_flow_model_says_what_its_lfd_linearises():
+    from fosc.names import FLOW_MODELS
+
+    assert set(lfd.LINEARISED) == set(FLOW_MODELS)
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("solver_available")
+def test_lfd_with_the_rans_model_runs_from_the_command_line(tmp_path):
+    """`fosc run --method lfd --model sa` end to end on the smoke case (ANF tiny, no-slip walls):
+    one LFD record whose provenance says the turbulence was frozen, and a finite damping sum that
+    `fosc separate` reads."""
+    from typer.testing import CliRunner
+
+    from fosc.cli.app import app
+    from fosc.history import read_history
+
+    st = tmp_path / "st"
+    r = CliRunner().invoke(app, ["run", "--case", "smoke", "--mode", "pitch", "--method", "lfd", "--model", "sa",
+                                 "--threads", "2", "--study", str(st)])
+    assert r.exit_code == 0, r.output
+    (path,) = (st / "results").glob("*.h5")
+    h = read_history(path)
+    assert h.attrs["method"] == "lfd" and "frozen" in h.attrs["lfd_linearises"]
+    coeffs = fit_case(h).coefficients
+    assert np.isfinite(coeffs["damping_sum"]) and coeffs["damping_sum"] < 0
+    r = CliRunner().invoke(app, ["separate", str(st / "results")])
+    assert r.exit_code == 0, r.output

@@ -273,14 +273,6 @@ class CaseSpec(_Strict):
                                  'set [motion] mode = "steady" and [sweep] modes = ["steady"]')
         return self
 
-    @model_validator(mode="after")
-    def _lfd_is_inviscid(self) -> "CaseSpec":
-        if self.motion.method != "time_domain" and self.flow.model != "euler":
-            raise ValueError(f"method {self.motion.method!r}: the linearised frequency domain linearises the Euler "
-                             f"equations only, not the {self.flow.model!r} model: use method \"time_domain\" "
-                             "(--method time_domain) with a viscous model")
-        return self
-
     def to_json(self) -> str:
         return self.model_dump_json()
 

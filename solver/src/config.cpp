@@ -280,8 +280,6 @@ void check_config(const Config& c) {
   if (c.gmres_jv_order != 1 && c.gmres_jv_order != 2) throw FoscError(2, "config key 'gmres_jv_order' must be 1 or 2");
   if (c.lfd != 0 && c.lfd != 1) throw FoscError(2, "config key 'lfd' must be 0 or 1");
   if (c.lfd && c.unsteady) throw FoscError(2, "config key 'lfd': the linearised frequency domain needs unsteady = 0");
-  if (c.lfd && c.model != 0)
-    throw FoscError(2, "config key 'lfd': the linearised frequency domain has no viscous terms yet; use model = euler or a time-domain method");
   if (c.lfd && c.lfd_file.empty()) throw FoscError(2, "config key 'lfd_file' is empty");
   if (c.lfd_restart < 1 || c.lfd_restart > 500) throw FoscError(2, "config key 'lfd_restart' must be in [1, 500]");
   if (c.lfd_max_iter < 1) throw FoscError(2, "config key 'lfd_max_iter' must be >= 1");
