@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import time
 
-from common import REPO, Store, case_setting, describe_provenance, fosc, say, start_record
+from common import REPO, Store, case_setting, describe_provenance, fosc, run_case, say, start_record
 
 RUNS = REPO / "bench-runs"
 ANF = str(REPO / "cases" / "anf.toml")
@@ -33,14 +33,10 @@ def _fresh(study):
 def _run_alpha0(study, mode: str, level: str):
     """`fosc run --mode <mode> --alpha 0 --threads 2` of the ANF in a new study, as a user runs it, the
     mesh built beforehand (not timed): (start record, wall time, history)."""
-    from fosc.history import read_history
-    from fosc.layout import Study
-
     fosc("mesh", "--case", ANF, "--level", level, "--study", str(_fresh(study)))
     started = start_record()
-    wall = fosc("run", "--case", ANF, "--mode", mode, "--alpha", "0", "--level", level, "--threads", "2",
-                "--study", str(study), log=study / "bench.log")
-    return started, wall, read_history(Study(study).history_path(f"{mode}_a0"))
+    wall, h = run_case(ANF, mode, 0.0, level, study, log_name="bench.log")
+    return started, wall, h
 
 
 def steady_start(store: Store, level: str) -> None:

@@ -125,6 +125,18 @@ def fosc(*args: str, log: Path | None = None) -> float:
     return wall
 
 
+def run_case(spec: str, mode: str, alpha: float, level: str, study: Path, *extra: str, log_name: str = "run.log"):
+    """`fosc run --case <spec> --mode <mode> --alpha <alpha> --level <level> --threads 2 [extra]` into
+    `study`, as a user runs it: (wall time, the case's history)."""
+    from fosc.history import read_history
+    from fosc.layout import Study
+    from fosc.names import case_name
+
+    wall = fosc("run", "--case", spec, "--mode", mode, "--alpha", f"{alpha:g}", "--level", level, "--threads", "2",
+                *extra, "--study", str(study), log=study / log_name)
+    return wall, read_history(Study(study).history_path(case_name(mode, alpha)))
+
+
 def case_setting(h, key: str):
     """A bundled-solver setting as the case of history `h` ran with it: its spec's [solver.settings],
     else the adapter's default (solver_adapters/bundled.py BundledSettings)."""

@@ -33,7 +33,7 @@ from fosc.io import write_atomic
 from fosc.verification import ANF_RANS_ALPHA0
 
 import validate_viscous
-from common import REPO, Store, case_setting, describe_provenance, fosc, say, start_record
+from common import REPO, Store, case_setting, describe_provenance, fosc, run_case, say, start_record
 
 RUNS = REPO / "validation-runs"
 STORE = REPO / "docs" / "validation" / "results.json"
@@ -164,15 +164,10 @@ def inner_convergence(h) -> dict:
 def anf_pitch(study: Path, level: str, alpha: float, steps: int, cycles: int):
     """`fosc run` of the ANF pitching at alpha0 into `study`; returns (wall time, history, fit)."""
     from fosc.fit import fit_case
-    from fosc.history import read_history
-    from fosc.layout import Study
-    from fosc.names import case_name
 
     say(f"ANF alpha {alpha:g} pitch, {level}, {steps} steps/cycle x {cycles} cycles")
-    wall = fosc("run", "--case", str(CASES / "anf.toml"), "--mode", "pitch", "--alpha", f"{alpha:g}", "--level", level,
-                "--steps-per-cycle", str(steps), "--cycles", str(cycles), "--threads", "2",
-                "--study", str(study), log=study / "run.log")
-    h = read_history(Study(study).history_path(case_name("pitch", alpha)))
+    wall, h = run_case(str(CASES / "anf.toml"), "pitch", alpha, level, study, "--steps-per-cycle", str(steps),
+                       "--cycles", str(cycles))
     return wall, h, fit_case(h)
 
 

@@ -2,6 +2,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <numeric>
 #include <cstdio>
 
 #include "driver.hpp"
@@ -42,7 +43,6 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   hist.open(cfg.history_file, restart != nullptr, nstart);
   if (!has_prev) Unm1 = Un;
   double tstart = now();
-  long total_inner = 0;
   // how the steps ended: on the residual, on the forces (inner_force_tol), at inner_max_iter
   int ended_res = 0, ended_forces = 0, ended_cap = 0;
   std::vector<int> inner_counts;
@@ -151,7 +151,6 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
         S.sa_update(sa_pt.data(), dt, a0, a1, a2);
       }
     }
-    total_inner += k;
     inner_counts.push_back(k);
     hist.row(step, mt.t[step], k, r0, r, S.forces());
     std::printf("PROGRESS %d %d %.6e\n", step, cfg.n_steps, r);
@@ -174,6 +173,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   }
   double el = now() - tstart;
   int nst = cfg.n_steps - nstart;
+  const long total_inner = std::accumulate(inner_counts.begin(), inner_counts.end(), 0L);
   std::printf("time-accurate phase: %d steps, %.2f inner iterations per step, %.2f s\n", nst,
               nst > 0 ? (double)total_inner / nst : 0.0, el);
   if (nst > 0) {
