@@ -220,6 +220,9 @@ def record_derivatives(data: pd.DataFrame, attrs: Mapping) -> tuple[dict[str, fl
     if attrs.get("lfd_status") != "solved":
         warnings.append(f"{case}: LFD linear solve {attrs.get('lfd_status')} (relative residual "
                         f"{float(row['linear_residual']):.2e}); raise lfd_max_iter")
+    if str(attrs.get("flow_model", "euler")) == "sa":
+        warnings.append(f"{case}: LFD with frozen turbulence (nu_tilde held at the steady state): the oscillating "
+                        "eddy viscosity is left out; compare with the time domain where it matters")
     if attrs.get("steady_status") not in ("converged", "settled"):
         warnings.append(f"{case}: LFD about a steady start that is {attrs.get('steady_status')} (not a steady state)")
     return coeffs, warnings

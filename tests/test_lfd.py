@@ -360,3 +360,4 @@ def test_lfd_with_the_rans_model_runs_from_the_command_line(tmp_path):
     assert np.isfinite(coeffs["damping_sum"]) and coeffs["damping_sum"] < 0
     r = CliRunner().invoke(app, ["separate", str(st / "results")])
     assert r.exit_code == 0, r.output
+    assert "frozen turbulence" in r.output  # the user is told what the SA derivatives leave out
