@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 from common import REPO, FOSC, Store, describe_provenance, machine_load, say, start_record
@@ -28,15 +29,17 @@ ALPHAS = "0,5,10,15,20,25,30,35,45,55,65,75,85"
 MODES = "pitch,plunge,flap"
 
 
-def _case_seconds(results: Path) -> tuple[float, list[list[str]]]:
-    """Sum of the run times of the cases (an LFD angle counted once) and one row per case."""
-    total, seen_lfd, rows = 0.0, set(), []
+def _case_seconds(results: Path) -> tuple[float, list[list[str]], Counter]:
+    """Sum of the run times of the cases (an LFD angle counted once), one row per case and the
+    fosc commits the cases were computed at (with their counts)."""
+    total, seen_lfd, rows, commits = 0.0, set(), [], Counter()
     for p in sorted(results.glob("*_a*.h5")):
         try:
             h = read_history(p)
         except Exception:  # derivatives.h5 or a damaged file: fosc separate names those
             continue
         a = h.attrs
+        commits[str(a.get("fosc_commit") or "not recorded")[:10]] += 1
         t0, t1 = (dt.datetime.fromisoformat(str(a[k]).replace("Z", "+00:00")) for k in ("started", "finished"))
         secs = (t1 - t0).total_seconds()
         key = a.get("lfd_case")
@@ -45,7 +48,7 @@ def _case_seconds(results: Path) -> tuple[float, list[list[str]]]:
             seen_lfd.add(key)
         rows.append([h.name, str(a.get("method", "")), str(a.get("steady_status", "")), f"{secs:.0f}",
                      str(a.get("method_note", "")) or "-"])
-    return total, rows
+    return total, rows, commits
 
 
 def main(argv=None) -> int:
@@ -59,21 +62,26 @@ def main(argv=None) -> int:
     ap.add_argument("--study", type=Path, default=None, help="study directory (default: study-anf-<level>)")
     ap.add_argument("--out", type=Path, default=None, help="default: docs/anf-study/<level>")
     ap.add_argument("--note", default="", help="a sentence for the README (e.g. what the runs.json misses)")
+    ap.add_argument("--report-only", action="store_true",
+                    help="no sweep: report the study as it stands (its cases run by `fosc sweep` by hand, say; "
+                         "a failed case is then not retried)")
     args = ap.parse_args(argv)
     study = (args.study or REPO / f"study-anf-{args.level}").resolve()
     args.out = args.out or REPO / "docs" / "anf-study" / args.level
     sweep = ["sweep", "--case", "anf", "--level", args.level, "--alphas", args.alphas, "--modes", args.modes,
              "--method", args.method, "--jobs", args.jobs, "--threads", args.threads, "--study", str(study)]
     started = start_record()
-    say(f"fosc {' '.join(sweep)}")
-    t0 = time.perf_counter()
-    # the sweep's own progress and table go to the terminal; a failed case does not stop the report
-    try:
-        rc = subprocess.run(FOSC + sweep, cwd=REPO).returncode
-    except KeyboardInterrupt:  # the sweep got the same Ctrl-C and kept what it had
-        say("interrupted: run the same command again to resume")
-        return 130
-    wall = time.perf_counter() - t0
+    rc, wall = 0, 0.0
+    if not args.report_only:
+        say(f"fosc {' '.join(sweep)}")
+        t0 = time.perf_counter()
+        # the sweep's own progress and table go to the terminal; a failed case does not stop the report
+        try:
+            rc = subprocess.run(FOSC + sweep, cwd=REPO).returncode
+        except KeyboardInterrupt:  # the sweep got the same Ctrl-C and kept what it had
+            say("interrupted: run the same command again to resume")
+            return 130
+        wall = time.perf_counter() - t0
     # the published points (transient RANS at alpha 0) drawn beside the study's
     ref = study / "reference.csv"
     write_atomic(ref, ",".join(ANF_RANS_ALPHA0) + "\n" + ",".join(str(v) for v in ANF_RANS_ALPHA0.values()) + "\n")
@@ -85,11 +93,12 @@ def main(argv=None) -> int:
     study.mkdir(parents=True, exist_ok=True)
     store = Store(study / "runs.json")
     runs = store.get("runs", {}).get("runs", [])
-    runs.append({"command": "fosc " + " ".join(sweep).replace(str(study), study.name), "sweep_exit": rc,
-                 "wall_s": round(wall, 1), "date": started["start"]["date"],
-                 "provenance": {**started, "end": machine_load()}})
-    store.put("runs", {"runs": runs}, started)
-    case_s, rows = _case_seconds(study / "results")
+    if not args.report_only:  # an invocation that ran nothing is not a run
+        runs.append({"command": "fosc " + " ".join(sweep).replace(str(study), study.name), "sweep_exit": rc,
+                     "wall_s": round(wall, 1), "date": started["start"]["date"],
+                     "provenance": {**started, "end": machine_load()}})
+        store.put("runs", {"runs": runs}, started)
+    case_s, rows, commits = _case_seconds(study / "results")
 
     tmp = args.out.with_name(args.out.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -105,7 +114,10 @@ def main(argv=None) -> int:
              f"once; the study may have been run in several invocations: runs.json).",
              f"Invocations: " + "; ".join(f"{r['date']}: {r['wall_s'] / 60:.1f} min (sweep exit {r['sweep_exit']})"
                                            for r in runs) + ".",
-             "", describe_provenance([r for r in runs if "provenance" in r]), *([args.note] if args.note else []), "",
+             "", describe_provenance([r for r in runs if "provenance" in r]),
+             "Cases by the fosc commit they were computed at (a study resumed over several versions "
+             "mixes them): " + ", ".join(f"{c} {k}" for c, k in sorted(commits.items())) + ".",
+             *([args.note] if args.note else []), "",
              "| case | method | steady start | run time [s] | note |", "|---|---|---|---:|---|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     write_atomic(tmp / "README.md", "\n".join(lines) + "\n")
