@@ -39,7 +39,7 @@ def _case_seconds(results: Path) -> tuple[float, list[list[str]], Counter]:
         except Exception:  # derivatives.h5 or a damaged file: fosc separate names those
             continue
         a = h.attrs
-        commits[str(a.get("fosc_commit") or "not recorded")[:10]] += 1
+        commits[str(a["fosc_commit"])[:10] if a.get("fosc_commit") else "not recorded"] += 1
         t0, t1 = (dt.datetime.fromisoformat(str(a[k]).replace("Z", "+00:00")) for k in ("started", "finished"))
         secs = (t1 - t0).total_seconds()
         key = a.get("lfd_case")
@@ -105,7 +105,10 @@ def main(argv=None) -> int:
     shutil.copytree(study / "report", tmp)
     shutil.copy2(study / "runs.json", tmp / "runs.json")
     lines = [f"# ANF study: {len(args.alphas.split(','))} angles x {args.modes}, {args.level} mesh, --method {args.method}",
-             "", "Made by `make anf-study` (benchmarks/anf_study.py), which runs", "",
+             "", ("Written by `python benchmarks/anf_study.py --report-only` from the study as it stood; its "
+                  "cases were run by `make anf-study` (benchmarks/anf_study.py) and by `fosc sweep` by hand, "
+                  "as the notes below say. The whole study is" if args.report_only else
+                  "Made by `make anf-study` (benchmarks/anf_study.py), which runs"), "",
              "```", f"fosc {' '.join(sweep).replace(str(study), study.name)}",
              f"fosc report --study {study.name} --reference {study.name}/reference.csv", "```",
              "", f"and copies `{study.name}/report/` here. The report itself: [summary.md](summary.md). Crosses in "
