@@ -130,7 +130,8 @@ def main(argv=None) -> int:
         args.out.rename(old)
     tmp.rename(args.out)
     shutil.rmtree(old, ignore_errors=True)
-    say(f"report: {args.out / 'README.md'} ({case_s / 60:.1f} min of solver runs, sweep exit {rc})")
+    ran = "report only, no sweep" if args.report_only else f"sweep exit {rc}"
+    say(f"report: {args.out / 'README.md'} ({case_s / 60:.1f} min of solver runs, {ran})")
     return 0 if rc == 0 else rc
 
 

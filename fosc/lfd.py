@@ -189,6 +189,11 @@ LINEARISED = {
     "laminar": "the Navier-Stokes residual (no-slip walls moving with the body)",
     "sa": "the RANS mean-flow residual with nu_tilde frozen at the steady state (frozen turbulence)",
 }
+#: what the linearisation of a flow model leaves out, where it leaves something out (fosc separate
+#: warns on every such record)
+LEFT_OUT = {
+    "sa": "the oscillating eddy viscosity (frozen turbulence: nu_tilde held at the steady state)",
+}
 
 
 def record(result_row: Mapping) -> tuple[pd.DataFrame, dict]:
@@ -220,9 +225,9 @@ def record_derivatives(data: pd.DataFrame, attrs: Mapping) -> tuple[dict[str, fl
     if attrs.get("lfd_status") != "solved":
         warnings.append(f"{case}: LFD linear solve {attrs.get('lfd_status')} (relative residual "
                         f"{float(row['linear_residual']):.2e}); raise lfd_max_iter")
-    if str(attrs.get("flow_model", "euler")) == "sa":
-        warnings.append(f"{case}: LFD with frozen turbulence (nu_tilde held at the steady state): the oscillating "
-                        "eddy viscosity is left out; compare with the time domain where it matters")
+    left_out = LEFT_OUT.get(str(attrs.get("flow_model", "euler")))
+    if left_out:
+        warnings.append(f"{case}: LFD leaves out {left_out}; compare with the time domain where it matters")
     if attrs.get("steady_status") not in ("converged", "settled"):
         warnings.append(f"{case}: LFD about a steady start that is {attrs.get('steady_status')} (not a steady state)")
     return coeffs, warnings

@@ -336,6 +336,7 @@ def test_every_flow_model_says_what_its_lfd_linearises():
     from fosc.names import FLOW_MODELS
 
     assert set(lfd.LINEARISED) == set(FLOW_MODELS)
+    assert set(lfd.LEFT_OUT) <= set(FLOW_MODELS)
 
 
 @pytest.mark.slow
