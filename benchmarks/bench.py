@@ -31,6 +31,7 @@ import bench_fast
 
 RUNS = REPO / "bench-runs"
 STORE = REPO / "docs" / "bench" / "results.json"
+RETIMED = REPO / "docs" / "bench" / "retimed-against-d6bcdbf.md"  # hand-timed, copied into the report
 ANF = str(REPO / "cases" / "anf.toml")
 #: the case every timing here runs: the ANF pitching at alpha 0
 PITCH_CASE = case_name("pitch", 0.0)
@@ -305,6 +306,10 @@ def write_report(store: Store, out: Path = REPO / "docs" / "performance.md") -> 
             if best:
                 lines += ["", f"**Time to answer (within 1 % of the reference): {best['wall_s']:.0f} s** "
                           f"({best['steps_per_cycle']} steps per cycle x {best['cycles']} cycles, steady start included)."]
+            # hand-timed comparisons with older code (not reproducible by this script) live in their
+            # own file, so that re-writing this report keeps them
+            if solver == "bundled" and level == "medium" and RETIMED.exists():
+                lines += ["", RETIMED.read_text().rstrip()]
             if solver == "bundled" and level == "medium" and ref["steps_per_cycle"] == 200 and ref["cycles"] == 3:
                 steps = ref["steps_per_cycle"] * ref["cycles"]
                 lines += ["", f"At the reference work's resolution (200 steps per cycle x 3 cycles) the case takes "
@@ -366,8 +371,13 @@ def main() -> None:
     ap.add_argument("--only", choices=["throughput", "tta", "openfoam", "windows", "fast"], default=None)
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--levels", default="coarse,medium")
+    ap.add_argument("--report-only", action="store_true",
+                    help="write docs/performance.md from the stored records, measure nothing")
     args = ap.parse_args()
     store = Store(STORE, force=args.force)
+    if args.report_only:
+        say(f"wrote {write_report(store)} (report only, nothing measured)")
+        return
     if args.only in (None, "throughput"):
         throughput(store)
         write_report(store)

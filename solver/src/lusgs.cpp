@@ -56,15 +56,19 @@ inline void diag_solve(const double* r, const double* D, const int* wcell, const
 
 void Solver::lusgs(const double* rhs, const double* D, double* dU) {
   const int ncol = (int)m.colour_start.size() - 1;
-  const int* hs = m.hf_start.data();
-  const int* hnb = m.hf_nb.data();
-  const int* hface = m.hf_face.data();
+  const int* s0 = sw_start.data();
+  const int* sm = sw_mid.data();
+  const int* snb = sw_nb.data();
+  const int* sf = sw_face.data();
   const double* Wp = W.data();
   const double* nIp = nI.data();
   const double* vnp = vnf.data();
   const double* Lp = lamA.data();
   const double* Ap = m.fA.data();
   const double gg = g;
+  sgs_other.resize(5 * (size_t)m.ncell);
+  double* up = sgs_other.data();
+  sgs_of[0] = rhs; sgs_of[1] = D; sgs_of[2] = dU;
 #pragma omp parallel
   {
     for (int col = 0; col < ncol; ++col) {
@@ -73,10 +77,8 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
         for (int c = m.block_start[bk]; c < m.block_start[bk + 1]; ++c) {
           double r[5];
           for (int k = 0; k < 5; ++k) r[k] = rhs[5 * c + k];
-          for (int h = hs[c]; h < hs[c + 1]; ++h) {
-            int j = hnb[h];
-            if (j < 0 || j > c) continue;
-            int f = hface[h];
+          for (int q = s0[c]; q < sm[c]; ++q) {  // the neighbours j < c
+            const int j = snb[q], f = sf[q];
             // outward normal of c is -n_f (c is the right cell of f since j < c)
             double n[3] = {-nIp[3 * f], -nIp[3 * f + 1], -nIp[3 * f + 2]};
             double dF[5];
@@ -93,16 +95,15 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
       for (int bk = m.colour_start[col]; bk < m.colour_start[col + 1]; ++bk) {
         for (int c = m.block_start[bk + 1] - 1; c >= m.block_start[bk]; --c) {
           double r[5] = {0, 0, 0, 0, 0};
-          for (int h = hs[c]; h < hs[c + 1]; ++h) {
-            int j = hnb[h];
-            if (j <= c) continue;  // also skips boundary (-1)
-            int f = hface[h];
+          for (int q = sm[c]; q < s0[c + 1]; ++q) {  // the neighbours j > c
+            const int j = snb[q], f = sf[q];
             const double* n = nIp + 3 * f;  // c is the left cell
             double dF[5];
             jac_vec(Wp + 5 * j, n, vnp[f], gg, dU + 5 * j, dF);
             double A = Ap[f], la = Lp[f];
             for (int k = 0; k < 5; ++k) r[k] += 0.5 * (A * dF[k] - la * dU[5 * j + k]);
           }
+          for (int k = 0; k < 5; ++k) up[5 * c + k] = r[k];  // for the first forward pass of sgs_sweeps
           diag_solve<true>(r, D, wcell.data(), Minv.data(), c, dU);
         }
       }
@@ -113,31 +114,58 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
 // Additional symmetric Gauss-Seidel sweeps on (D + O) dU = rhs after lusgs() (which is the first
 // sweep from dU = 0): every cell uses the latest dU of all its neighbours. Same colouring as lusgs,
 // so the result is independent of the thread count.
+// Each relaxation computes only half of its off-diagonal sum. In the forward pass the neighbours
+// j > c still have the values of the backward pass before, in which c was relaxed after them: the
+// sum over them is the one that relaxation computed (kept in sgs_other). Likewise the backward pass
+// reuses the forward pass's sum over j < c. The same Gauss-Seidel iteration (equal up to the
+// rounding of the split sum), at about half the flux-Jacobian products: with the default 4 sweeps
+// the sweeps were as costly as the residual evaluation of an inner iteration (ANF medium, perf).
 void Solver::sgs_sweeps(const double* rhs, const double* D, double* dU, int nsweep) {
-  const int* hs = m.hf_start.data();
-  const int* hnb = m.hf_nb.data();
-  const int* hface = m.hf_face.data();
   const double* Wp = W.data();
   const double* nIp = nI.data();
   const double* vnp = vnf.data();
   const double* Lp = lamA.data();
   const double* Ap = m.fA.data();
   const double gg = g;
-  auto relax = [&](int c) {
-    double r[5];
-    for (int k = 0; k < 5; ++k) r[k] = rhs[5 * c + k];
-    for (int h = hs[c]; h < hs[c + 1]; ++h) {
-      int j = hnb[h];
-      if (j < 0) continue;
-      int f = hface[h];
-      double sg = j < c ? -1.0 : 1.0;  // outward normal of c
+  // the other side's sums come from the lusgs() (or sgs_sweeps) just before on the same arrays;
+  // otherwise the first forward pass computes them itself
+  const bool have_upper = sgs_of[0] == rhs && sgs_of[1] == D && sgs_of[2] == dU &&
+                          sgs_other.size() == 5 * (size_t)m.ncell;
+  sgs_other.resize(5 * (size_t)m.ncell);
+  double* other = sgs_other.data();
+  // neighbours j of c with lower (j < c) or higher index; adds their 0.5 (A dF - lambda A dU_j)
+  const int* s0 = sw_start.data();
+  const int* sm = sw_mid.data();
+  const int* snb = sw_nb.data();
+  const int* sf = sw_face.data();
+  auto side_sum = [&](int c, bool lower, double* s) {
+    for (int k = 0; k < 5; ++k) s[k] = 0.0;
+    const double sg = lower ? -1.0 : 1.0;  // outward normal of c: c is the right cell of f when j < c
+    for (int q = lower ? s0[c] : sm[c], q1 = lower ? sm[c] : s0[c + 1]; q < q1; ++q) {
+      const int j = snb[q], f = sf[q];
       double n[3] = {sg * nIp[3 * f], sg * nIp[3 * f + 1], sg * nIp[3 * f + 2]};
       double dF[5];
       jac_vec(Wp + 5 * j, n, sg * vnp[f], gg, dU + 5 * j, dF);
       double A = Ap[f], la = Lp[f];
-      for (int k = 0; k < 5; ++k) r[k] -= 0.5 * (A * dF[k] - la * dU[5 * j + k]);
+      for (int k = 0; k < 5; ++k) s[k] += 0.5 * (A * dF[k] - la * dU[5 * j + k]);
+    }
+  };
+  // no sums kept from before: the j > c side of the first forward pass, from the dU it starts
+  // from (those neighbours are relaxed after c in that pass)
+  if (!have_upper) {
+#pragma omp parallel for schedule(static)
+    for (int c = 0; c < m.ncell; ++c) side_sum(c, false, other + 5 * c);
+  }
+  auto relax = [&](int c, bool forward) {
+    double own[5], r[5];
+    side_sum(c, forward, own);  // forward: the neighbours just relaxed (j < c); backward: j > c
+    double* o = other + 5 * c;
+    for (int k = 0; k < 5; ++k) {
+      r[k] = rhs[5 * c + k] - (own[k] + o[k]);
+      o[k] = own[k];  // the next pass (the other direction) reuses this side
     }
     diag_solve<false>(r, D, wcell.data(), Minv.data(), c, dU);
   };
   symmetric_colour_sweeps(m, nsweep, relax);
+  sgs_of[0] = rhs; sgs_of[1] = D; sgs_of[2] = dU;
 }

@@ -133,7 +133,7 @@ double Solver::sa_update(const double* pt, double dt, double a0, double a1, doub
     sa_dn[c] = 0.0;
   }
   double* dn = sa_dn.data();
-  auto relax = [&](int c) {
+  auto relax = [&](int c, bool) {
     double r = rhs[c];
     for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
       const int j = m.hf_nb[h];

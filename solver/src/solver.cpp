@@ -66,6 +66,26 @@ Solver::Solver(const Mesh& mesh, const Config& c) : m(mesh), cfg(c), g(c.gamma) 
     if (wcell[c] >= 0) { wcell[c] = (int)wlist.size(); wlist.push_back(c); }
   Dn.assign(6 * wlist.size(), 0.0);
   Minv.assign(6 * wlist.size(), 0.0);
+  // the Gauss-Seidel sweeps' neighbour lists: per cell its interior neighbours j < c, then j > c,
+  // each side in half-face order (lusgs.cpp)
+  sw_start.assign(n + 1, 0);
+  sw_mid.assign(n, 0);
+  sw_nb.reserve(2 * (size_t)m.nface);
+  sw_face.reserve(2 * (size_t)m.nface);
+  for (int c = 0; c < n; ++c) {
+    sw_start[c] = (int)sw_nb.size();
+    for (int side = 0; side < 2; ++side) {
+      if (side == 1) sw_mid[c] = (int)sw_nb.size();
+      for (int h = m.hf_start[c]; h < m.hf_start[c + 1]; ++h) {
+        const int j = m.hf_nb[h];
+        if (j >= 0 && (j > c) == (side == 1)) {
+          sw_nb.push_back(j);
+          sw_face.push_back(m.hf_face[h]);
+        }
+      }
+    }
+  }
+  sw_start[n] = (int)sw_nb.size();
   viscous = cfg.model != 0;
   gas.gamma = cfg.gamma;
   gas.R = cfg.gas_constant;

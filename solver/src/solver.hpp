@@ -33,6 +33,13 @@ class Solver {
   // LU-SGS: solves (diag D + offdiag) dU = rhs; D per cell (scalar)
   void lusgs(const double* rhs, const double* D, double* dU);
   void sgs_sweeps(const double* rhs, const double* D, double* dU, int nsweep);  // extra sweeps after lusgs
+  // per cell, the off-diagonal sum of the neighbours on the side the next pass does not relax first
+  // (lusgs.cpp): after a backward pass those with j > c, after a forward pass j < c. Valid for the
+  // (rhs, D, dU) of sgs_of, as the last lusgs / sgs_sweeps left them.
+  std::vector<double> sgs_other;
+  // interior neighbours of cell c: j < c at [sw_start[c], sw_mid[c]), j > c at [sw_mid[c], sw_start[c + 1])
+  std::vector<int> sw_start, sw_mid, sw_nb, sw_face;
+  const double* sgs_of[3] = {nullptr, nullptr, nullptr};
   void prepare_wall_diag(const double* D, double fac);  // call before lusgs
   // U += dU with positivity safeguard; returns number of cells where the update was damped
   int update(double* U, const double* dU);
