@@ -79,7 +79,9 @@ def build_case_mesh(spec: CaseSpec, study: Study, progress: Callable[[str], None
     try:
         return build_mesh(spec.body.kind, spec.body.params, spec.mesh.level, study.root,
                           progress=progress, force=force, boundary_layer=bl)
-    except ValueError as exc:  # the mesh helper's input errors
+    except FoscError as exc:  # the mesh helper's own message and hint (MeshInputError)
+        raise FoscError(f"mesh: {exc.message}", exc.hint, exc.exit_code) from None
+    except ValueError as exc:  # the mesh helper's other input errors
         raise FoscError(f"mesh: {exc}", "check [body.params] and [mesh] of the case spec") from None
     except RuntimeError as exc:
         raise FoscError(f"mesh: {exc}", "see the gmsh messages above; try another [mesh] level",

@@ -181,3 +181,21 @@ def test_boundary_layer_table_without_rans_kind_is_rejected():
     with pytest.raises(FoscError) as info:
         validate_spec(data, source="test")
     assert "boundary_layer" in info.value.message
+
+
+def test_too_thick_boundary_layer_of_a_case_spec_is_one_line_with_its_own_hint(tmp_path):
+    """The spec path wraps the mesh helper's error: its message stays one line ("mesh: ..."), and
+    the hint is the helper's, not a second hint glued into the message with a newline."""
+    from fosc.errors import FoscError
+    from fosc.spec import validate_spec
+    from fosc.study import Study, build_case_mesh
+
+    data = load_spec("smoke").to_dict()
+    data["mesh"].update(kind="rans", boundary_layer={"layers": 40, "growth": 1.3})
+    spec = validate_spec(data, source="test")
+    with pytest.raises(FoscError) as info:
+        build_case_mesh(spec, Study(tmp_path))
+    assert info.value.message.startswith("mesh: boundary layer") and "\n" not in info.value.message
+    assert "fit with this growth and first cell" in info.value.message  # says how many layers would do
+    assert info.value.hint == "change [mesh.boundary_layer]" and info.value.exit_code == 2
+    assert not any(tmp_path.rglob("mesh.su2"))  # rejected before meshing

@@ -82,9 +82,13 @@ def check_layers(body: str, p, level: str, bl: dict) -> None:
     limit = 0.5 * min(p.fin_thickness * p.d, h_fin)
     total = bl["total_thickness"]
     if total > limit:
+        fit = max((n for n in range(1, bl["layers"])
+                   if boundary_layer.layer_heights(bl["first_cell_height"], bl["growth"], n)[-1] <= limit),
+                  default=0)
         raise ValueError(f"boundary layer {total:.3g} m thick, more than half the fin thickness "
                          f"or the fin-edge cell size at level {level} ({limit:.3g} m); use fewer "
-                         "layers, a smaller growth or a smaller y_plus")
+                         f"layers ({fit} fit with this growth and first cell), a smaller growth "
+                         "or a smaller y_plus")
 
 
 def _anf_walls(p: anf.Params) -> list[int]:
