@@ -118,6 +118,7 @@ void Krylov::precond(const double* v, double* out) {
   if (S.cfg.gmres_precond_sweeps > 1) S.sgs_sweeps(v, Dp, out, S.cfg.gmres_precond_sweeps - 1);
   std::swap(S.W, W0);
   std::swap(S.lamA, L0);
+  S.forget_sgs_sums();  // the sums were of W0, L0
 }
 
 void Krylov::matvec(const double* zz, double* out) {

@@ -118,6 +118,7 @@ struct Linear {
     }
     std::swap(S.W, W0);
     std::swap(S.lamA, L0);
+    S.forget_sgs_sums();  // the sums were of W0, L0
   }
 
   Frame frame(const LfdMode& md, int part, double s) const {

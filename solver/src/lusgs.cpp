@@ -52,6 +52,25 @@ inline void diag_solve(const double* r, const double* D, const int* wcell, const
     dU[5 * c + 4] = r[4] * id;
   }
 }
+
+// The off-diagonal block of the Rusanov-split first-order Jacobian applied to a neighbour's dU:
+// 0.5 (A_f J(W_j; n) dU_j - lambda_f A_f dU_j), n the outward normal of the relaxed cell c (sg = -1
+// when c is the right cell of face f, i.e. j < c). Added to s (or subtracted: the forward pass of
+// lusgs() takes it off the right-hand side directly); the one place the term is written, in the
+// two forms the sweeps had, so that results stay bit-for-bit.
+struct OffDiagonal {
+  const double *W, *nI, *vn, *lamA, *A;
+  double g;
+  template <bool Subtract>
+  void add(int j, int f, double sg, const double* dU, double* s) const {
+    double n[3] = {sg * nI[3 * f], sg * nI[3 * f + 1], sg * nI[3 * f + 2]};
+    double dF[5];
+    jac_vec(W + 5 * j, n, sg * vn[f], g, dU + 5 * j, dF);
+    double a = A[f], la = lamA[f];
+    if constexpr (Subtract) for (int k = 0; k < 5; ++k) s[k] -= 0.5 * (a * dF[k] - la * dU[5 * j + k]);
+    else for (int k = 0; k < 5; ++k) s[k] += 0.5 * (a * dF[k] - la * dU[5 * j + k]);
+  }
+};
 }
 
 void Solver::lusgs(const double* rhs, const double* D, double* dU) {
@@ -60,15 +79,8 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
   const int* sm = sw_mid.data();
   const int* snb = sw_nb.data();
   const int* sf = sw_face.data();
-  const double* Wp = W.data();
-  const double* nIp = nI.data();
-  const double* vnp = vnf.data();
-  const double* Lp = lamA.data();
-  const double* Ap = m.fA.data();
-  const double gg = g;
-  sgs_other.resize(5 * (size_t)m.ncell);
+  const OffDiagonal off{W.data(), nI.data(), vnf.data(), lamA.data(), m.fA.data(), g};
   double* up = sgs_other.data();
-  sgs_of[0] = rhs; sgs_of[1] = D; sgs_of[2] = dU;
 #pragma omp parallel
   {
     for (int col = 0; col < ncol; ++col) {
@@ -77,15 +89,7 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
         for (int c = m.block_start[bk]; c < m.block_start[bk + 1]; ++c) {
           double r[5];
           for (int k = 0; k < 5; ++k) r[k] = rhs[5 * c + k];
-          for (int q = s0[c]; q < sm[c]; ++q) {  // the neighbours j < c
-            const int j = snb[q], f = sf[q];
-            // outward normal of c is -n_f (c is the right cell of f since j < c)
-            double n[3] = {-nIp[3 * f], -nIp[3 * f + 1], -nIp[3 * f + 2]};
-            double dF[5];
-            jac_vec(Wp + 5 * j, n, -vnp[f], gg, dU + 5 * j, dF);
-            double A = Ap[f], la = Lp[f];
-            for (int k = 0; k < 5; ++k) r[k] -= 0.5 * (A * dF[k] - la * dU[5 * j + k]);
-          }
+          for (int q = s0[c]; q < sm[c]; ++q) off.add<true>(snb[q], sf[q], -1.0, dU, r);  // j < c
           diag_solve<false>(r, D, wcell.data(), Minv.data(), c, dU);
         }
       }
@@ -95,20 +99,14 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
       for (int bk = m.colour_start[col]; bk < m.colour_start[col + 1]; ++bk) {
         for (int c = m.block_start[bk + 1] - 1; c >= m.block_start[bk]; --c) {
           double r[5] = {0, 0, 0, 0, 0};
-          for (int q = sm[c]; q < s0[c + 1]; ++q) {  // the neighbours j > c
-            const int j = snb[q], f = sf[q];
-            const double* n = nIp + 3 * f;  // c is the left cell
-            double dF[5];
-            jac_vec(Wp + 5 * j, n, vnp[f], gg, dU + 5 * j, dF);
-            double A = Ap[f], la = Lp[f];
-            for (int k = 0; k < 5; ++k) r[k] += 0.5 * (A * dF[k] - la * dU[5 * j + k]);
-          }
+          for (int q = sm[c]; q < s0[c + 1]; ++q) off.add<false>(snb[q], sf[q], 1.0, dU, r);  // j > c
           for (int k = 0; k < 5; ++k) up[5 * c + k] = r[k];  // for the first forward pass of sgs_sweeps
           diag_solve<true>(r, D, wcell.data(), Minv.data(), c, dU);
         }
       }
     }
   }
+  sgs_sums_of = dU;
 }
 
 // Additional symmetric Gauss-Seidel sweeps on (D + O) dU = rhs after lusgs() (which is the first
@@ -121,34 +119,22 @@ void Solver::lusgs(const double* rhs, const double* D, double* dU) {
 // rounding of the split sum), at about half the flux-Jacobian products: with the default 4 sweeps
 // the sweeps were as costly as the residual evaluation of an inner iteration (ANF medium, perf).
 void Solver::sgs_sweeps(const double* rhs, const double* D, double* dU, int nsweep) {
-  const double* Wp = W.data();
-  const double* nIp = nI.data();
-  const double* vnp = vnf.data();
-  const double* Lp = lamA.data();
-  const double* Ap = m.fA.data();
-  const double gg = g;
-  // the other side's sums come from the lusgs() (or sgs_sweeps) just before on the same arrays;
-  // otherwise the first forward pass computes them itself
-  const bool have_upper = sgs_of[0] == rhs && sgs_of[1] == D && sgs_of[2] == dU &&
-                          sgs_other.size() == 5 * (size_t)m.ncell;
-  sgs_other.resize(5 * (size_t)m.ncell);
+  const OffDiagonal off{W.data(), nI.data(), vnf.data(), lamA.data(), m.fA.data(), g};
+  // the other side's sums come from the lusgs() (or sgs_sweeps) just before on the same dU; they
+  // depend on dU and on the state of the last residual evaluation only, not on rhs or D. Otherwise
+  // the first forward pass computes them itself.
+  const bool have_upper = sgs_sums_of == dU;
   double* other = sgs_other.data();
-  // neighbours j of c with lower (j < c) or higher index; adds their 0.5 (A dF - lambda A dU_j)
+  // neighbours j of c with lower (j < c) or higher index
   const int* s0 = sw_start.data();
   const int* sm = sw_mid.data();
   const int* snb = sw_nb.data();
   const int* sf = sw_face.data();
   auto side_sum = [&](int c, bool lower, double* s) {
     for (int k = 0; k < 5; ++k) s[k] = 0.0;
-    const double sg = lower ? -1.0 : 1.0;  // outward normal of c: c is the right cell of f when j < c
-    for (int q = lower ? s0[c] : sm[c], q1 = lower ? sm[c] : s0[c + 1]; q < q1; ++q) {
-      const int j = snb[q], f = sf[q];
-      double n[3] = {sg * nIp[3 * f], sg * nIp[3 * f + 1], sg * nIp[3 * f + 2]};
-      double dF[5];
-      jac_vec(Wp + 5 * j, n, sg * vnp[f], gg, dU + 5 * j, dF);
-      double A = Ap[f], la = Lp[f];
-      for (int k = 0; k < 5; ++k) s[k] += 0.5 * (A * dF[k] - la * dU[5 * j + k]);
-    }
+    const double sg = lower ? -1.0 : 1.0;
+    for (int q = lower ? s0[c] : sm[c], q1 = lower ? sm[c] : s0[c + 1]; q < q1; ++q)
+      off.add<false>(snb[q], sf[q], sg, dU, s);
   };
   // no sums kept from before: the j > c side of the first forward pass, from the dU it starts
   // from (those neighbours are relaxed after c in that pass)
@@ -167,5 +153,5 @@ void Solver::sgs_sweeps(const double* rhs, const double* D, double* dU, int nswe
     diag_solve<false>(r, D, wcell.data(), Minv.data(), c, dU);
   };
   symmetric_colour_sweeps(m, nsweep, relax);
-  sgs_of[0] = rhs; sgs_of[1] = D; sgs_of[2] = dU;
+  sgs_sums_of = dU;
 }

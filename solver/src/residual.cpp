@@ -19,7 +19,7 @@ void Solver::farfield_state(const double* WL, const double* ni, double vn, doubl
 }
 
 void Solver::residual(const double* U, const Frame& fr, int order) {
-  sgs_of[2] = nullptr;  // new W, lambda A, normals: the sums sgs_sweeps keeps are stale
+  forget_sgs_sums();  // new W, lambda A, normals
   const int n = m.ncell, nfi = m.nface, nf = m.nface + m.nbface, nbf = m.nbface;
   const double gm1 = g - 1.0;
   const bool second = order == 2;

@@ -86,6 +86,7 @@ Solver::Solver(const Mesh& mesh, const Config& c) : m(mesh), cfg(c), g(c.gamma) 
     }
   }
   sw_start[n] = (int)sw_nb.size();
+  sgs_other.assign(5 * (size_t)n, 0.0);
   viscous = cfg.model != 0;
   gas.gamma = cfg.gamma;
   gas.R = cfg.gas_constant;

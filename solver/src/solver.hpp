@@ -35,11 +35,14 @@ class Solver {
   void sgs_sweeps(const double* rhs, const double* D, double* dU, int nsweep);  // extra sweeps after lusgs
   // per cell, the off-diagonal sum of the neighbours on the side the next pass does not relax first
   // (lusgs.cpp): after a backward pass those with j > c, after a forward pass j < c. Valid for the
-  // (rhs, D, dU) of sgs_of, as the last lusgs / sgs_sweeps left them.
+  // dU array sgs_sums_of, as the last lusgs / sgs_sweeps left it, with the W, lamA of that call.
   std::vector<double> sgs_other;
+  const double* sgs_sums_of = nullptr;
+  // the kept sums are stale: residual() calls it (new W, lamA, normals), and so must whoever
+  // changes W or lamA otherwise (the Krylov preconditioners that swap in the base state's)
+  void forget_sgs_sums() { sgs_sums_of = nullptr; }
   // interior neighbours of cell c: j < c at [sw_start[c], sw_mid[c]), j > c at [sw_mid[c], sw_start[c + 1])
   std::vector<int> sw_start, sw_mid, sw_nb, sw_face;
-  const double* sgs_of[3] = {nullptr, nullptr, nullptr};
   void prepare_wall_diag(const double* D, double fac);  // call before lusgs
   // U += dU with positivity safeguard; returns number of cells where the update was damped
   int update(double* U, const double* dU);
