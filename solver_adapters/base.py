@@ -51,7 +51,8 @@ def stream_subprocess(cmd: Sequence[str], cwd: Path, log_path: Path,
                       on_line: Callable[[str], None] | None = None,
                       env: dict[str, str] | None = None) -> int:
     """Run a command (no shell), tee its output into a log file, hand each line to on_line."""
-    with open(log_path, "a") as log:
+    # line-buffered: `tail -f solver.log` follows a slow run as it goes (the solver flushes per line)
+    with open(log_path, "a", buffering=1) as log:
         log.write("$ " + " ".join(map(str, cmd)) + "\n")
         log.flush()
         proc = subprocess.Popen([str(c) for c in cmd], cwd=cwd, stdout=subprocess.PIPE,

@@ -127,3 +127,18 @@ def test_a_solver_started_after_a_nested_case_lock_is_released_belongs_to_the_ou
             solver.wait()
     finally:
         group.release()
+
+
+def test_solver_log_holds_each_line_as_soon_as_the_solver_prints_it(tmp_path):
+    """solver.log is the file a user follows during a run of hours (RANS): each line is on disk
+    when it is handed on, not when a buffer fills."""
+    import sys
+
+    from solver_adapters.base import stream_subprocess
+
+    log = tmp_path / "solver.log"
+    seen = []
+    code = "import sys\nfor i in range(3):\n    print(f'PROGRESS {i} 3 1.0', flush=True)\n"
+    rc = stream_subprocess([sys.executable, "-c", code], tmp_path, log,
+                           lambda line: seen.append((line, line in log.read_text())))
+    assert rc == 0 and [s for _, s in seen] == [True, True, True]
