@@ -23,7 +23,10 @@ struct Gas {
 };
 
 inline double sutherland(double T, const Gas& g) {
-  return g.mu_ref * std::pow(T / g.T_ref, 1.5) * (g.T_ref + g.S) / (T + g.S);
+  // t^1.5 as t sqrt(t): sqrt inlines, pow is a libm call, and this runs per face and cell in
+  // every viscous residual (6.5 % of a RANS run's time in pow, ANF tiny RANS mesh, perf)
+  const double t = T / g.T_ref;
+  return g.mu_ref * t * std::sqrt(t) * (g.T_ref + g.S) / (T + g.S);
 }
 
 // Gradient of one variable q at the face between cells L and R (centres xL, xR): the mean of
