@@ -112,8 +112,43 @@ def describe_provenance(records: list[dict]) -> str:
             f"kept {min(others):.1f} to {max(others):.1f} cores busy at the starts and ends." + note)
 
 
+def drop_results_of_other_code(study: Path) -> bool:
+    """Empty `study` of the cases another code state computed; True if it did.
+
+    A store item is measured again when the code has changed, but `fosc run` / `fosc sweep` skip a
+    case whose complete history exists (what a user resuming a study wants): the item would then
+    fit the old code's histories and record them as this commit's. So where any history in the
+    study was written by other code (its `fosc_commit`), the study's results and case directories
+    go (no resume from that code's checkpoints either; an LFD case serves several histories); the
+    meshes stay (their hash holds what they depend on). Histories of this code, complete or
+    interrupted, are kept: an interrupted benchmark resumes."""
+    import shutil
+
+    import h5py
+
+    results = study / "results"
+    here = provenance.fosc_commit()
+    stale = []
+    for path in sorted(results.glob("*.h5")) if results.is_dir() else []:
+        with h5py.File(path, "r") as f:
+            if "solver_version" not in f.attrs:  # not a case history (fosc separate's derivatives.h5)
+                continue
+            made_by = f.attrs.get("fosc_commit", "")
+        if (made_by.decode() if isinstance(made_by, bytes) else str(made_by)) != here:
+            stale.append(path.name)
+    if not stale:
+        return False
+    say(f"  {study.name}: {len(stale)} result(s) of other code ({', '.join(stale[:3])}...): computed again")
+    shutil.rmtree(results)
+    shutil.rmtree(study / "cases", ignore_errors=True)
+    return True
+
+
 def fosc(*args: str, log: Path | None = None) -> float:
-    """Run the fosc CLI as a user would; return the wall time. Raises on failure."""
+    """Run the fosc CLI as a user would; return the wall time. Raises on failure. A run or sweep
+    into a study first drops that study's results of other code (drop_results_of_other_code)."""
+    if args and args[0] in ("run", "sweep") and "--study" in args:
+        drop_results_of_other_code(Path(args[list(args).index("--study") + 1]))
     t0 = time.perf_counter()
     out = subprocess.run(FOSC + list(args), cwd=REPO, capture_output=True, text=True)
     wall = time.perf_counter() - t0

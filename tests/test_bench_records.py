@@ -71,3 +71,32 @@ def test_report_names_a_missing_figure_instead_of_printing_nan(tmp_path):
     assert not re.search(r"\bnan\b", text)
     assert "solver CPU not recorded" in text
     assert "carry no provenance" in text
+
+
+def test_a_study_result_of_other_code_is_computed_again_not_restamped(tmp_path):
+    """`fosc run` skips a case whose complete history exists; the benchmarks re-measure an item
+    when the code changed, so they must not fit (and record as this commit's) a history that
+    older code wrote. A real solver run: the tiny ANF smoke case."""
+    import h5py
+
+    study = tmp_path / "s"
+    args = ("run", "--case", str(REPO / "cases" / "smoke.toml"), "--mode", "pitch", "--alpha", "0",
+            "--threads", "1", "--study", str(study))
+    h5 = study / "results" / "pitch_a0.h5"
+
+    def made():
+        with h5py.File(h5, "r") as f:
+            return str(f.attrs["fosc_commit"]), str(f.attrs["started"])
+
+    common.fosc(*args)
+    first = made()
+    common.fosc(*args)  # the same code: the finished case is kept (an interrupted benchmark resumes)
+    assert made() == first
+    with h5py.File(h5, "r+") as f:
+        f.attrs["fosc_commit"] = "0" * 40  # as an older commit wrote it
+    marker = study / "cases" / "pitch_a0" / "old-code-was-here"
+    marker.touch()
+    common.fosc(*args)
+    assert made()[0] == first[0]  # written again, by this code
+    assert not marker.exists() and (study / "cases" / "pitch_a0" / "solver.log").exists()
+    assert not common.drop_results_of_other_code(study)
