@@ -199,3 +199,33 @@ def test_too_thick_boundary_layer_of_a_case_spec_is_one_line_with_its_own_hint(t
     assert "fit with this growth and first cell" in info.value.message  # says how many layers would do
     assert info.value.hint == "change [mesh.boundary_layer]" and info.value.exit_code == 2
     assert not any(tmp_path.rglob("mesh.su2"))  # rejected before meshing
+
+
+def test_layers_fit_gives_the_most_layers_each_level_allows():
+    """layers = "fit": one RANS spec meshes at every level; the stack is the thickest of the
+    spec's first cell and growth that stays within the level's limit (half the fin-edge cells)."""
+    from fosc.mesh import rans, resolve_boundary_layer, resolve_params
+    from fosc.mesh.boundary_layer import layer_heights
+
+    p = resolve_params("anf", {})
+    counts = []
+    for level in ("tiny", "coarse", "medium", "fine"):
+        bl = resolve_boundary_layer("anf", p, {"reynolds_per_m": RE_ANF, "layers": "fit"}, level)
+        limit = rans.layer_limit("anf", p, level)
+        n = bl["layers"]
+        assert bl["total_thickness"] <= limit < layer_heights(bl["first_cell_height"], bl["growth"], n + 1)[-1]
+        assert bl["inputs"]["layers"] == "fit"  # the spec's word is what the mesh hash holds
+        rans.check_layers("anf", p, level, bl)
+        counts.append(n)
+    assert counts == sorted(counts, reverse=True) and counts[-1] >= 1 and counts[0] > counts[-1]
+
+
+@pytest.mark.parametrize("body, bl, text", [
+    ("plate", {"reynolds_per_m": 1e6, "layers": "fit"}, "no feature"),
+    ("anf", {"reynolds_per_m": RE_ANF, "layers": "fit", "y_plus": 400.0}, "not even one layer"),
+    ("anf", {"reynolds_per_m": RE_ANF, "layers": "many"}, "layers"),
+])
+def test_layers_fit_is_rejected_where_nothing_can_fit(study, body, bl, text):
+    with pytest.raises(MeshInputError) as info:
+        build_mesh(body, {}, "tiny", study, boundary_layer=bl)
+    assert text in info.value.message

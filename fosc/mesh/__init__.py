@@ -19,6 +19,8 @@ The ``flatplate`` body is a structured boundary-layer grid only (fosc.mesh.flatp
 """
 from __future__ import annotations
 
+import math
+
 import json
 import shutil
 import time
@@ -115,8 +117,9 @@ def _result(directory: Path, meta: dict, cached: bool) -> MeshResult:
         cached=cached)
 
 
-def resolve_boundary_layer(body: str, p, bl: dict | None) -> dict | None:
-    """The RANS layer parameters (boundary_layer.resolve) or None for an Euler mesh."""
+def resolve_boundary_layer(body: str, p, bl: dict | None, level: str) -> dict | None:
+    """The RANS layer parameters at ``level`` (boundary_layer.resolve; layers = "fit" resolved to
+    the count rans.fit_layers allows there) or None for an Euler mesh."""
     if bl is None:
         if body in rans.RANS_ONLY:
             raise MeshInputError(f"body {body!r} has a boundary-layer grid only",
@@ -139,7 +142,18 @@ def resolve_boundary_layer(body: str, p, bl: dict | None) -> dict | None:
                 if callable(errs) else str(exc))
         raise MeshInputError(f"invalid boundary layer parameters: {text}",
                              "see fosc.mesh.boundary_layer.BoundaryLayer") from exc
-    return bl_model.resolve(model, rans.body_length(body, p))
+    resolved = bl_model.resolve(model, rans.body_length(body, p))
+    if model.layers == "fit":
+        if rans.layer_limit(body, p, level) == math.inf:
+            raise MeshInputError(f"[mesh.boundary_layer] layers = \"fit\": the {body} mesh has no "
+                                 "feature the stack must fit", "give the number of layers")
+        n = rans.fit_layers(body, p, level, resolved)
+        if n < 1:
+            raise MeshInputError(f"[mesh.boundary_layer] layers = \"fit\": not even one layer of "
+                                 f"{resolved['first_cell_height']:.3g} m fits at level {level}",
+                                 "use a smaller y_plus or first_cell_height")
+        resolved = bl_model.resolve(model, rans.body_length(body, p), layers=n)
+    return resolved
 
 
 def build_mesh(body: str, params: dict | None, level: str, study_dir: Path, *,
@@ -150,7 +164,7 @@ def build_mesh(body: str, params: dict | None, level: str, study_dir: Path, *,
         raise MeshInputError(f"unknown mesh level {level!r}", f"choose one of {', '.join(LEVELS)}")
     p = resolve_params(body, params)
     resolved = p.model_dump()
-    bl = resolve_boundary_layer(body, p, boundary_layer)
+    bl = resolve_boundary_layer(body, p, boundary_layer, level)
     if bl is not None:
         try:
             rans.check_layers(body, p, level, bl)

@@ -15,9 +15,9 @@ the fin leading edges, the base), and ``first_cell_height`` sets the height dire
 from __future__ import annotations
 
 import math
-from typing import Literal, Optional
+from typing import Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from ..flow import reynolds_per_m, sutherland_viscosity  # noqa: F401 - the one viscosity law, re-exported
 
@@ -28,6 +28,10 @@ LAMINAR_CORRELATION = "Blasius laminar flat plate: cf = 0.664 / sqrt(Re_x)"
 BLASIUS_CF_SQRT_RE = 0.664
 
 
+#: most prism layers a stack may have (also the search range of layers = "fit")
+MAX_LAYERS = 100
+
+
 class BoundaryLayer(BaseModel):
     """[mesh.boundary_layer] plus the flow's unit Reynolds number (the study passes it)."""
 
@@ -36,7 +40,10 @@ class BoundaryLayer(BaseModel):
     y_plus: float = Field(1.0, gt=0, le=500, description="target y+ of the first layer's "
                           "height (the first cell centre sits at about half of it)")
     growth: float = Field(1.2, ge=1.0, le=2.0, description="height ratio of successive layers")
-    layers: int = Field(15, ge=1, le=100, description="number of prism layers")
+    layers: Union[Literal["fit"], int] = Field(15, description="number of prism layers (1 to MAX_LAYERS), or "
+                                               "\"fit\": the most whose stack fits the level's smallest wall "
+                                               "features (fosc.mesh.rans.check_layers), so that one spec meshes at "
+                                               "every level")
     first_cell_height: Optional[float] = Field(None, gt=0, description="[m]; set, it overrides "
                                                "y_plus")
     reynolds_length: Optional[float] = Field(None, gt=0, description="x of the cf estimate [m] "
@@ -52,6 +59,13 @@ class BoundaryLayer(BaseModel):
     regime: Literal["turbulent", "laminar"] = Field("turbulent", description="which flat-plate skin "
                                                    "friction the y+ estimate uses")
     reynolds_per_m: float = Field(..., gt=0, description="rho V / mu of the free stream [1/m]")
+
+    @field_validator("layers")
+    @classmethod
+    def _layer_count(cls, v):
+        if v != "fit" and not 1 <= v <= MAX_LAYERS:
+            raise ValueError(f"must be 1 to {MAX_LAYERS} or \"fit\"")
+        return v
 
 
 def skin_friction(re_x: float) -> float:
@@ -79,14 +93,16 @@ def layer_heights(h1: float, growth: float, layers: int) -> "np.ndarray":
     return np.cumsum(h1 * growth ** np.arange(layers))
 
 
-def resolve(bl: BoundaryLayer, body_length: float) -> dict:
-    """The layer parameters and the y+ estimate, as recorded in mesh.json."""
+def resolve(bl: BoundaryLayer, body_length: float, layers: int | None = None) -> dict:
+    """The layer parameters and the y+ estimate, as recorded in mesh.json; `layers` the count
+    when the spec says "fit" (fosc.mesh.rans.fit_layers), MAX_LAYERS until it is known."""
     x = bl.reynolds_length or body_length
     re_x = bl.reynolds_per_m * x
     laminar = bl.regime == "laminar"
     cf = laminar_skin_friction(re_x) if laminar else skin_friction(re_x)
     h1 = bl.first_cell_height or first_cell_height(bl.y_plus, bl.reynolds_per_m, x, bl.regime)
-    heights = layer_heights(h1, bl.growth, bl.layers)
+    n = layers if layers is not None else (MAX_LAYERS if bl.layers == "fit" else bl.layers)
+    heights = layer_heights(h1, bl.growth, n)
     inputs = bl.model_dump()
     if not laminar:  # the inputs are the mesh's hash: a turbulent mesh hashes as before `regime` existed
         inputs.pop("regime")
@@ -96,7 +112,7 @@ def resolve(bl: BoundaryLayer, body_length: float) -> dict:
         "reynolds_length": x, "reynolds_x": re_x, "cf": cf,
         "first_cell_height": h1,
         "y_plus_estimate": h1 * bl.reynolds_per_m * math.sqrt(0.5 * cf),
-        "growth": bl.growth, "layers": bl.layers,
+        "growth": bl.growth, "layers": n,
         "total_thickness": float(heights[-1]),
-        "last_layer_height": float(h1 * bl.growth ** (bl.layers - 1)),
+        "last_layer_height": float(h1 * bl.growth ** (n - 1)),
     }

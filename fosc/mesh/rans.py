@@ -70,25 +70,37 @@ def build(body: str, p, level: str, bl: dict) -> None:
         raise ValueError(f"no RANS mesh for body {body!r} yet (RANS meshes: {', '.join(BODIES)})")
 
 
-def check_layers(body: str, p, level: str, bl: dict) -> None:
-    """ValueError if the layers are too thick for the body's smallest features at ``level``:
-    layers thicker than about half the fin-edge cells fold over at the concave fin-body
+def layer_limit(body: str, p, level: str) -> float:
+    """The thickest layer stack [m] the body's smallest wall features allow at ``level`` (inf: no
+    limit): layers thicker than about half the fin-edge cells fold over at the concave fin-body
     junction (the nodes there move along the averaged normal, their neighbours normal to the
     fin or to the body)."""
     if body != "anf":
-        return
+        return math.inf
     f = anf.LEVEL_FACTOR[level]
     h_fin = min(p.size_fin_edge * f, p.size_wall * f) * p.d
-    limit = 0.5 * min(p.fin_thickness * p.d, h_fin)
+    return 0.5 * min(p.fin_thickness * p.d, h_fin)
+
+
+def fit_layers(body: str, p, level: str, bl: dict) -> int:
+    """The most layers (at most boundary_layer.MAX_LAYERS, at least 0) of ``bl``'s first cell and
+    growth whose stack stays within layer_limit at ``level``."""
+    limit = layer_limit(body, p, level)
+    heights = boundary_layer.layer_heights(bl["first_cell_height"], bl["growth"], boundary_layer.MAX_LAYERS)
+    return int((heights <= limit).sum())
+
+
+def check_layers(body: str, p, level: str, bl: dict) -> None:
+    """ValueError if the layers are too thick for the body's smallest features at ``level``
+    (layer_limit)."""
+    limit = layer_limit(body, p, level)
     total = bl["total_thickness"]
     if total > limit:
-        fit = max((n for n in range(1, bl["layers"])
-                   if boundary_layer.layer_heights(bl["first_cell_height"], bl["growth"], n)[-1] <= limit),
-                  default=0)
+        fit = fit_layers(body, p, level, bl)
         raise ValueError(f"boundary layer {total:.3g} m thick, more than half the fin thickness "
                          f"or the fin-edge cell size at level {level} ({limit:.3g} m); use fewer "
-                         f"layers ({fit} fit with this growth and first cell), a smaller growth "
-                         "or a smaller y_plus")
+                         f"layers ({fit} fit with this growth and first cell, or layers = \"fit\"), "
+                         "a smaller growth or a smaller y_plus")
 
 
 def _anf_walls(p: anf.Params) -> list[int]:
