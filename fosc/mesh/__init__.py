@@ -19,9 +19,8 @@ The ``flatplate`` body is a structured boundary-layer grid only (fosc.mesh.flatp
 """
 from __future__ import annotations
 
-import math
-
 import json
+import math
 import shutil
 import time
 from dataclasses import dataclass, field
