@@ -159,6 +159,10 @@ class BundledSettings(BaseModel):
     gmres_precond_sweeps: int = Field(4, ge=1, description="GMRES: symmetric LU-SGS sweeps of the preconditioner")
     # output
     checkpoint_every: int = Field(50, ge=1, description="steps (steady: iterations) between checkpoints; always at the end")
+    checkpoint_seconds: float = Field(
+        120.0, ge=0, description="also a checkpoint after the step (iteration) that ends this much wall time after the "
+        "last one, so an interrupted long run loses at most about that much (0 = steps only; a RANS medium step "
+        "takes minutes)")
     # linearised frequency domain (docs/lfd.md; --method lfd / auto)
     lfd_restart: int = Field(60, ge=1, le=500, description="LFD: GMRES Krylov vectors per cycle")
     lfd_max_iter: int = Field(600, ge=1, description="LFD: GMRES iterations per mode at most")
@@ -351,11 +355,13 @@ def _resumable(previous: str, current: str) -> bool:
 
 
 def _without_restart(text: str) -> str:
-    """The config lines a checkpoint belongs to: all but `restart` and `threads` (the results do
+    """The config lines a checkpoint belongs to: all but `restart`, `threads` (the results do
     not depend on the thread count, to round-off: tests/test_solver.py), so a case resumes on a
-    worker with another number of cores (a retried Dask or Slurm case)."""
+    worker with another number of cores (a retried Dask or Slurm case), and when checkpoints are
+    written (`checkpoint_every`, `checkpoint_seconds`: a restart from any checkpoint is bit-for-bit),
+    so a run started before `checkpoint_seconds` existed resumes too."""
     return "\n".join(line for line in text.splitlines()
-                     if not line.strip().startswith(("restart", "threads")))
+                     if not line.strip().startswith(("restart", "threads", "checkpoint_")))
 
 
 

@@ -120,3 +120,16 @@ def test_settings_reject_an_inverted_cfl_range():
 def test_docs_list_every_settings_key_with_its_default():
     """docs/solver.md carries the generated table (regenerate: config_keys_markdown())."""
     assert config_keys_markdown() in (REPO / "docs" / "solver.md").read_text()
+
+
+def test_a_run_resumes_whatever_its_checkpoint_cadence_but_not_with_other_physics(rendered_case):
+    """What a resume compares: not the thread count nor when checkpoints are written (a restart
+    from any checkpoint is bit-for-bit), so a run rendered before checkpoint_seconds existed, or
+    re-run with another cadence, continues; any other key changes the run and starts it afresh."""
+    from fosc.solver_adapters.bundled import _resumable
+
+    _, text = rendered_case
+    older = "\n".join(ln for ln in text.splitlines() if not ln.startswith("checkpoint_seconds"))
+    assert _resumable(older, text)
+    assert _resumable(text.replace("checkpoint_every = ", "checkpoint_every = 1"), text)
+    assert not _resumable(text.replace("cfl_inner = ", "cfl_inner = 1"), text)

@@ -70,6 +70,31 @@ def test_restart_continues_bit_for_bit(tmp_path, mesh_cache, implicit):
     pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
 
 
+def test_checkpoint_by_wall_time_keeps_a_long_run_resumable_between_step_checkpoints(tmp_path, mesh_cache):
+    """checkpoint_seconds: a run whose checkpoint_every never comes round (a RANS medium step takes
+    minutes, 50 of them are hours) still checkpoints by the clock; killed, it resumes from a step
+    near the kill, bit for bit (here every step: the clock is set below a step's time)."""
+    import re
+
+    adapter = get_adapter("bundled")
+    settings = {"checkpoint_every": 1000, "checkpoint_seconds": 1e-6, "inner_max_iter": 30, "inner_tol": 1e-12}
+    _, job = real_job("smoke", "pitch", 5.0, tmp_path / "a", mesh_cache, cycles=2, steps_per_cycle=12)
+    job.solver_settings = {**job.solver_settings, **settings}
+    full = adapter.run(job).data
+
+    _, job2 = real_job("smoke", "pitch", 5.0, tmp_path / "b", mesh_cache, cycles=2, steps_per_cycle=12)
+    job2.solver_settings = dict(job.solver_settings)
+    adapter.prepare(job2)
+    assert _run_steps(job2.case_dir, kill_at=9) != 0
+    adapter.prepare(job2)
+    resumed = adapter.launch(job2).data.drop_duplicates("step", keep="last").reset_index(drop=True)
+    step = int(re.search(r"restart from checkpoint.bin: phase unsteady, step (\d+)",
+                         (job2.case_dir / "solver.log").read_text()).group(1))
+    assert 8 <= step <= 9  # by the clock: checkpoint_every = 1000 alone would restart from the steady start
+    cols = ["step", "time", "Cm", "CN", "CA", "res_final"]
+    pd.testing.assert_frame_equal(full[cols], resumed[cols], check_exact=True)
+
+
 @pytest.mark.parametrize("implicit", [{}, NEWTON], ids=["lusgs", "newton_ilu"])
 def test_results_independent_of_thread_count(tmp_path, mesh_cache, implicit):
     runs = {}

@@ -98,6 +98,7 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"n_steps", integer(&Config::n_steps)},
       {"restart", integer(&Config::restart)},
       {"checkpoint_every", integer(&Config::checkpoint_every)},
+      {"checkpoint_seconds", real(&Config::checkpoint_seconds)},
       {"history_file", text(&Config::history_file)},
       {"initial_solution", text(&Config::initial_solution)},
       {"model", choice(&Config::model, {{"euler", 0}, {"laminar", 1}, {"sa", 2}})},
@@ -253,6 +254,7 @@ void check_config(const Config& c) {
   if (!(c.cfl_inner > 0)) throw FoscError(2, "config key 'cfl_inner' must be > 0");
   if (c.restart != 0 && c.restart != 1) throw FoscError(2, "config key 'restart' must be 0 or 1");
   if (c.checkpoint_every < 1) throw FoscError(2, "config key 'checkpoint_every' must be >= 1");
+  if (!(c.checkpoint_seconds >= 0)) throw FoscError(2, "config key 'checkpoint_seconds' must be >= 0");
   if (!(c.symmetry_factor > 0)) throw FoscError(2, "config key 'symmetry_factor' must be > 0");
   if (!(c.limiter_freeze >= 0 && c.limiter_freeze < 1)) throw FoscError(2, "config key 'limiter_freeze' must be in [0, 1)");
   if (!(c.entropy_floor >= 0 && c.entropy_floor < 1)) throw FoscError(2, "config key 'entropy_floor' must be in [0, 1)");

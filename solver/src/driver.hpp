@@ -92,3 +92,17 @@ inline bool diverged(double r, double ref) { return !std::isfinite(r) || (ref > 
 inline double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
+
+// When a checkpoint is due besides every checkpoint_every steps: once checkpoint_seconds of wall
+// time have passed since the last one, so that an interrupted long run (a RANS step of the medium
+// mesh takes minutes) loses at most that much. What a checkpoint holds does not depend on when it
+// is written: a restart from any step is bit-for-bit.
+class CheckpointClock {
+ public:
+  explicit CheckpointClock(double seconds) : every_(seconds), last_(now()) {}
+  bool due() const { return every_ > 0 && now() - last_ >= every_; }
+  void written() { last_ = now(); }
+
+ private:
+  double every_, last_;
+};

@@ -39,6 +39,7 @@ struct Config {
   double dt;    // physical time step (unsteady)
   int n_steps;
   int restart, checkpoint_every;
+  double checkpoint_seconds;  // also a checkpoint once this much wall time passed since the last (0 = off)
   std::string history_file;
   std::string initial_solution;  // empty: start from the free stream
   int model;                       // flow model: 0 euler, 1 laminar (Navier-Stokes), 2 sa (Spalart-Allmaras, SA-neg)
