@@ -89,6 +89,11 @@ app.command("demo")(demo.command)
 
 
 def main() -> None:
+    import signal
+
+    from .common import on_sigterm
+
+    signal.signal(signal.SIGTERM, on_sigterm)
     try:
         app()
     except FoscError as exc:  # normally handled in each command; this is the safety net

@@ -64,6 +64,16 @@ def report_error(exc: FoscError) -> None:
         err(f"hint: {one_line(exc.hint)}")
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (`kill`, a batch scheduler's time limit, a stopped service) taken like Ctrl-C: the
+    running solver is stopped and what it computed is kept, instead of fosc dying and leaving the
+    solver running on in the case directory."""
+
+
+def on_sigterm(signum, frame) -> None:
+    raise Terminated()
+
+
 def handle_errors(fn):
     """FoscError -> `error:` / `hint:` on stderr and its exit code (2 bad input, 3 solver, 4 I/O)."""
 
@@ -78,11 +88,12 @@ def handle_errors(fn):
             report_error(FoscError(f"{exc.filename or 'file system'}: {exc.strerror or exc}",
                                    "check the path and its permissions", exit_code=4))
             raise typer.Exit(4) from None
-        except KeyboardInterrupt:
-            err("error: interrupted")
+        except KeyboardInterrupt as exc:
+            terminated = isinstance(exc, Terminated)
+            err("error: terminated (SIGTERM)" if terminated else "error: interrupted")
             err("hint: re-run the same command to resume (finished cases are skipped, "
                 "the bundled solver restarts from its checkpoint)")
-            raise typer.Exit(130) from None
+            raise typer.Exit(143 if terminated else 130) from None
 
     return wrapper
 

@@ -248,11 +248,12 @@ def _slow_smoke_spec(tmp_path: Path) -> str:
     return str(spec)
 
 
-@pytest.mark.parametrize("how", ["ctrl-c", "kill"])
+@pytest.mark.parametrize("how", ["ctrl-c", "term", "kill"])
 def test_interrupted_run_resumes_from_checkpoint(tmp_path, anf_tiny_mesh, solver_available, how):
-    """`fosc run` stopped a few time steps in (ctrl-c: SIGINT to fosc; kill: SIGKILL to fosc and the
-    solver, like a crash), then the same command again: it resumes from checkpoint.bin and ends
-    with one row per time step, the rows before the checkpoint unchanged."""
+    """`fosc run` stopped a few time steps in (ctrl-c: SIGINT to fosc; term: SIGTERM to fosc, as
+    `kill` or a batch scheduler's time limit sends it; kill: SIGKILL to fosc and the solver, like a
+    crash), then the same command again: it resumes from checkpoint.bin and ends with one row per
+    time step, the rows before the checkpoint unchanged."""
     import signal
     import time
 
@@ -278,6 +279,8 @@ def test_interrupted_run_resumes_from_checkpoint(tmp_path, anf_tiny_mesh, solver
             assert proc.poll() is None, "fosc run ended before it could be interrupted"
             if how == "ctrl-c":
                 proc.send_signal(signal.SIGINT)
+            elif how == "term":
+                proc.send_signal(signal.SIGTERM)  # to fosc alone: it must stop its solver itself
             else:
                 os.killpg(proc.pid, signal.SIGKILL)
             rc = proc.wait(timeout=60)
@@ -291,10 +294,11 @@ def test_interrupted_run_resumes_from_checkpoint(tmp_path, anf_tiny_mesh, solver
     assert every + 2 <= len(before) < n_steps
     assert (case_dir / "checkpoint.bin").exists()
     hist = st / "results" / "pitch_a0.h5"
-    if how == "ctrl-c":
-        assert rc == 130
+    if how in ("ctrl-c", "term"):
+        assert rc == (130 if how == "ctrl-c" else 143)
         stderr = (tmp_path / "err1").read_text()
-        assert "error: interrupted" in stderr and "hint: re-run the same command" in stderr
+        assert ("error: interrupted" if how == "ctrl-c" else "error: terminated") in stderr
+        assert "hint: re-run the same command" in stderr
         partial = read_history(hist)
         assert not partial.complete and partial.attrs["status"] == "incomplete: interrupted"
         assert len(partial.data) == len(before)
