@@ -54,7 +54,6 @@ def stream_subprocess(cmd: Sequence[str], cwd: Path, log_path: Path,
     # line-buffered: `tail -f solver.log` follows a slow run as it goes (the solver flushes per line)
     with open(log_path, "a", buffering=1) as log:
         log.write("$ " + " ".join(map(str, cmd)) + "\n")
-        log.flush()
         proc = subprocess.Popen([str(c) for c in cmd], cwd=cwd, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True, bufsize=1,
                                 env={**os.environ, **(env or {})})

@@ -93,16 +93,20 @@ inline double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// When a checkpoint is due besides every checkpoint_every steps: once checkpoint_seconds of wall
-// time have passed since the last one, so that an interrupted long run (a RANS step of the medium
-// mesh takes minutes) loses at most that much. What a checkpoint holds does not depend on when it
-// is written: a restart from any step is bit-for-bit.
+// When a phase writes checkpoint.bin: every checkpoint_every steps (steady: iterations), at its
+// last one, and once checkpoint_seconds of wall time have passed since the last checkpoint, so that
+// an interrupted long run (a RANS step of the medium mesh takes minutes) loses at most about that
+// much. What a checkpoint holds does not depend on when it is written: a restart from any step is
+// bit-for-bit.
 class CheckpointClock {
  public:
-  explicit CheckpointClock(double seconds) : every_(seconds), last_(now()) {}
-  bool due() const { return every_ > 0 && now() - last_ >= every_; }
+  CheckpointClock(int every, double seconds) : every_(every), seconds_(seconds), last_(now()) {}
+  bool due(int step, int last_step) const {
+    return step % every_ == 0 || step == last_step || (seconds_ > 0 && now() - last_ >= seconds_);
+  }
   void written() { last_ = now(); }
 
  private:
-  double every_, last_;
+  int every_;
+  double seconds_, last_;
 };

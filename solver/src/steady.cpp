@@ -77,7 +77,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   double res = 0, tstart = now();
   int newton_failed = 0;  // Newton steps replaced by LU-SGS (this run, for the log)
   SteadyMonitor mon;
-  CheckpointClock ck_clock(cfg.checkpoint_seconds);
+  CheckpointClock ck_clock(cfg.checkpoint_every, cfg.checkpoint_seconds);
   // the loosened start of a case with a transient cycle (ANF coarse 16 x 2: settled at 1e-3 after
   // 213 instead of 407 iterations, derivatives within 0.002 %)
   mon.tol = start_loosened(cfg) ? cfg.start_force_tol : cfg.steady_force_tol;
@@ -251,7 +251,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
 #pragma omp parallel for schedule(static)
     for (int c = 0; c < n; ++c)
       cflc[c] = S.damp[c] ? std::max(cfg.cfl_floor, 0.5 * cflc[c]) : cflc[c] * cfg.cfl_growth;
-    if (it % cfg.checkpoint_every == 0 || it == cfg.steady_max_iter || ck_clock.due()) {
+    if (ck_clock.due(it, cfg.steady_max_iter)) {
       write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0, &st));
       ck_clock.written();
     }

@@ -53,7 +53,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   // it in one wake cell) while Cm moved by 1e-6 per iteration from iteration ~25 (docs/solver.md
   // "Inner iterations stop on the forces"). Counted only with the step's limiter frozen: the
   // freeze changes the state the iterations converge to.
-  CheckpointClock ck_clock(cfg.checkpoint_seconds);
+  CheckpointClock ck_clock(cfg.checkpoint_every, cfg.checkpoint_seconds);
   SteadyMonitor inner_mon;
   inner_mon.tol = cfg.inner_force_tol;
   inner_mon.window = cfg.inner_force_window;
@@ -163,7 +163,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
       S.nut_n = S.nut;
     }
     has_prev = true;
-    if (step % cfg.checkpoint_every == 0 || step == cfg.n_steps || ck_clock.due()) {
+    if (ck_clock.due(step, cfg.n_steps)) {
       Checkpoint ck = unsteady_checkpoint(step, res_ref, Un, Unm1);
       if (S.turbulent) {
         ck.nut = S.nut_n;
