@@ -217,8 +217,9 @@ def test_boundary_condition_type_checked(anf_data):
 
 
 def test_boundary_conditions_default_by_marker_name(anf):
+    # the exit plane defaults to the characteristic far field (fosc/spec/models.py DEFAULT_BCS)
     assert anf.boundary_conditions(["wall", "symmetry", "farfield", "outflow"]) == {
-        "wall": "wall", "symmetry": "symmetry", "farfield": "farfield", "outflow": "outflow"}
+        "wall": "wall", "symmetry": "symmetry", "farfield": "farfield", "outflow": "farfield"}
     with pytest.raises(FoscError, match="fins"):
         anf.boundary_conditions(["fins"])
 

@@ -20,8 +20,15 @@ from fosc.names import (BC_KINDS, BODY_KINDS, FLOW_MODELS, MESH_LEVELS, METHODS,
 from .cluster import ClusterSpec
 
 #: marker name -> boundary condition when [solver.boundary_conditions] does not name it: the
-#: mesh helper names its markers after the kinds
-DEFAULT_BCS = {kind: kind for kind in BC_KINDS}
+#: mesh helper names its markers after the kinds, except that the exit plane (marker `outflow`)
+#: gets the characteristic far field. Where the flow leaves supersonically, as everywhere on the
+#: ANF's exit plane at alpha 0, that is the interior state, the same as the `outflow` kind (ANF
+#: coarse pitch alpha 0: identical histories). Where a wake or vortex crosses the plane below the
+#: speed of sound, the `outflow` kind's copy of the interior state sets no pressure and lets fluid
+#: back in: ANF medium flap at alpha 45 diverged at time step 109 with it, the vortex cores at the
+#: corner of the exit plane and the lateral far field falling to 1e-3 of the free-stream density
+#: (docs/solver.md "The exit plane").
+DEFAULT_BCS = {kind: kind for kind in BC_KINDS} | {"outflow": "farfield"}
 VELOCITY_TOLERANCE = 0.005  # relative; [flow] velocity must match the derived speed
 
 
