@@ -32,6 +32,9 @@ import bench_fast
 RUNS = REPO / "bench-runs"
 STORE = REPO / "docs" / "bench" / "results.json"
 RETIMED = REPO / "docs" / "bench" / "retimed-against-d6bcdbf.md"  # hand-timed, copied into the report
+#: the RANS ANF medium pitching case (issue 10), timed by hand: one run takes hours on 2 cores, more
+#: than a `make bench` can hold; copied into the report as written (docs/rans.md, section 10)
+RANS_MEDIUM = REPO / "docs" / "bench" / "rans-medium.md"
 ANF = str(REPO / "cases" / "anf.toml")
 #: the case every timing here runs: the ANF pitching at alpha 0
 PITCH_CASE = case_name("pitch", 0.0)
@@ -342,6 +345,8 @@ def write_report(store: Store, out: Path = REPO / "docs" / "performance.md") -> 
             lines += ["| openfoam | (not finished: `make bench` resumes it from its checkpoint) | | | |"]
         lines.append("")
     lines += bench_fast.report_lines(store)
+    if RANS_MEDIUM.exists():
+        lines += [RANS_MEDIUM.read_text().rstrip(), ""]
     win = store.get("compare/coarse/windows")
     if win and win.get("openfoam"):
         lines += ["### Both solvers fitted over the same part of the cycle", "",
