@@ -108,6 +108,9 @@ class SolverAdapter(ABC):
     #: a finished run resumes from its checkpoint when only its step count grows, so the time
     #: domain can run cycle by cycle and stop early (fosc.case; [motion] periodic_tol)
     extends_runs: ClassVar[bool] = False
+    #: marker -> boundary-condition kind where this solver's best choice differs from the kind the
+    #: marker is named after (fosc/spec/models.py DEFAULT_BCS); the case spec's rules come first
+    default_boundary_conditions: ClassVar[dict[str, str]] = {}
 
     @abstractmethod
     def available(self) -> tuple[bool, str]:

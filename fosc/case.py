@@ -109,7 +109,8 @@ def make_job(spec: CaseSpec, study: Study, mesh, threads: int | None = None) -> 
         name=name, mode=mode, alpha0=alpha0, case_dir=study.case_dir(name), mesh=mesh, flow=flow,
         reference_length=spec.reference.length, reference_area=spec.reference_area(mesh),
         moment_reference=spec.reference.pivot, kinematics=kin, times=times, transient_steps=transient_steps,
-        solver_settings=dict(spec.solver.settings), boundary_conditions=spec.boundary_conditions(mesh.markers),
+        solver_settings=dict(spec.solver.settings), boundary_conditions=spec.boundary_conditions(
+            mesh.markers, adapter_class(spec.solver.name).default_boundary_conditions),
         threads=threads or spec.solver.threads or default_threads(1), spec_json=spec.to_json(),
     )
 

@@ -240,6 +240,15 @@ class BundledAdapter(TemplatedAdapter):
     resume_files: ClassVar[tuple[str, ...]] = ("checkpoint.bin",)
     supports_lfd: ClassVar[bool] = True
     extends_runs: ClassVar[bool] = True
+    #: the exit plane (marker `outflow`) as the characteristic far field. Where the flow leaves
+    #: supersonically, as everywhere on the ANF's exit plane at alpha 0, that is the interior state,
+    #: the same as the `outflow` kind (ANF coarse pitch alpha 0: identical histories). Where a wake
+    #: or vortex crosses the plane below the speed of sound, the `outflow` kind's copy of the
+    #: interior state sets no pressure and lets fluid back in: ANF medium flap at alpha 45 diverged
+    #: at time step 109 with it, the vortex cores at the corner of the exit plane and the lateral far
+    #: field falling to 1e-3 of the free-stream density (docs/solver.md "The exit plane"). OpenFOAM's
+    #: `farfield` is a fixed free stream, so its adapter keeps the name-based `outflow`.
+    default_boundary_conditions: ClassVar[dict[str, str]] = {"outflow": "farfield"}
 
     def available(self) -> tuple[bool, str]:
         try:

@@ -217,9 +217,20 @@ def test_boundary_condition_type_checked(anf_data):
 
 
 def test_boundary_conditions_default_by_marker_name(anf):
-    # the exit plane defaults to the characteristic far field (fosc/spec/models.py DEFAULT_BCS)
     assert anf.boundary_conditions(["wall", "symmetry", "farfield", "outflow"]) == {
-        "wall": "wall", "symmetry": "symmetry", "farfield": "farfield", "outflow": "farfield"}
+        "wall": "wall", "symmetry": "symmetry", "farfield": "farfield", "outflow": "outflow"}
+
+
+def test_the_bundled_solver_takes_the_exit_plane_as_a_characteristic_far_field(anf):
+    # docs/solver.md "The exit plane"; OpenFOAM's far field is a fixed free stream, so it keeps `outflow`
+    from fosc.adapter import adapter_class
+    markers = ["wall", "symmetry", "farfield", "outflow"]
+    assert anf.boundary_conditions(markers, adapter_class("bundled").default_boundary_conditions)["outflow"] == "farfield"
+    assert anf.boundary_conditions(markers, adapter_class("openfoam").default_boundary_conditions)["outflow"] == "outflow"
+    # the case spec's rule comes first
+    own = anf.model_copy(deep=True)
+    own.solver.boundary_conditions["outflow"] = "outflow"
+    assert own.boundary_conditions(markers, adapter_class("bundled").default_boundary_conditions)["outflow"] == "outflow"
     with pytest.raises(FoscError, match="fins"):
         anf.boundary_conditions(["fins"])
 

@@ -20,15 +20,9 @@ from fosc.names import (BC_KINDS, BODY_KINDS, FLOW_MODELS, MESH_LEVELS, METHODS,
 from .cluster import ClusterSpec
 
 #: marker name -> boundary condition when [solver.boundary_conditions] does not name it: the
-#: mesh helper names its markers after the kinds, except that the exit plane (marker `outflow`)
-#: gets the characteristic far field. Where the flow leaves supersonically, as everywhere on the
-#: ANF's exit plane at alpha 0, that is the interior state, the same as the `outflow` kind (ANF
-#: coarse pitch alpha 0: identical histories). Where a wake or vortex crosses the plane below the
-#: speed of sound, the `outflow` kind's copy of the interior state sets no pressure and lets fluid
-#: back in: ANF medium flap at alpha 45 diverged at time step 109 with it, the vortex cores at the
-#: corner of the exit plane and the lateral far field falling to 1e-3 of the free-stream density
-#: (docs/solver.md "The exit plane").
-DEFAULT_BCS = {kind: kind for kind in BC_KINDS} | {"outflow": "farfield"}
+#: mesh helper names its markers after the kinds (a solver adapter may override one:
+#: SolverAdapter.default_boundary_conditions)
+DEFAULT_BCS = {kind: kind for kind in BC_KINDS}
 VELOCITY_TOLERANCE = 0.005  # relative; [flow] velocity must match the derived speed
 
 
@@ -257,11 +251,14 @@ class CaseSpec(_Strict):
         span = float(span if span is not None else p.get("span", 1.0))
         return chord * span
 
-    def boundary_conditions(self, markers) -> dict[str, str]:
-        """marker -> bc for every marker of the mesh; a marker with no rule is an error."""
+    def boundary_conditions(self, markers, solver_defaults=None) -> dict[str, str]:
+        """marker -> bc for every marker of the mesh: the spec's rule, else the solver's default
+        (`solver_defaults`, SolverAdapter.default_boundary_conditions), else the kind the marker is
+        named after; a marker with no rule is an error."""
+        defaults = DEFAULT_BCS | dict(solver_defaults or {})
         out = {}
         for marker in markers:
-            bc = self.solver.boundary_conditions.get(marker) or DEFAULT_BCS.get(marker)
+            bc = self.solver.boundary_conditions.get(marker) or defaults.get(marker)
             if bc is None:
                 raise FoscError(
                     f"solver.boundary_conditions: mesh marker {marker!r} has no boundary condition",
