@@ -1,7 +1,9 @@
 """Options and error handling shared by every sub-command."""
 from __future__ import annotations
 
+import contextlib
 import functools
+import signal
 import sys
 from enum import Enum
 from pathlib import Path
@@ -89,6 +91,11 @@ def handle_errors(fn):
                                    "check the path and its permissions", exit_code=4))
             raise typer.Exit(4) from None
         except KeyboardInterrupt as exc:
+            # a second Ctrl-C or SIGTERM while the workers wind down ends fosc at once, with no
+            # traceback from the interpreter's exit
+            with contextlib.suppress(ValueError):  # not the main thread: nothing to restore
+                signal.signal(signal.SIGINT, signal.SIG_DFL)
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
             terminated = isinstance(exc, Terminated)
             err("error: terminated (SIGTERM)" if terminated else "error: interrupted")
             err("hint: re-run the same command to resume (finished cases are skipped, "

@@ -368,6 +368,47 @@ def test_interrupted_sweep_starts_no_further_case_and_resumes(tmp_path, anf_tiny
         assert h.complete and len(h.data) == 24, name
 
 
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_a_signal_to_fosc_sweep_alone_stops_its_running_solver(tmp_path, anf_tiny_mesh, solver_available, sig):
+    """SIGTERM (`kill <pid>`, a batch scheduler's limit) or SIGINT sent to the `fosc sweep` process
+    alone, not to its process group: the solver a worker thread is running gets stopped too, so
+    fosc ends at once with the case's partial history kept, instead of waiting at exit for the
+    solver to finish its case (found 2026-12-24: `kill` of a medium LFD sweep left it running)."""
+    import signal
+    import time
+
+    from conftest import seed_study_mesh
+    from fosc.history import read_history
+
+    st = tmp_path / "st"
+    seed_study_mesh(st, anf_tiny_mesh)
+    cmd = [fosc_exe(), "sweep", "--case", _slow_smoke_spec(tmp_path), "--modes", "pitch,flap", "--alphas", "0",
+           "--jobs", "1", "--study", str(st)]
+    csv = st / "cases" / "pitch_a0" / "history.csv"
+    with open(tmp_path / "err", "w") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 120
+            while _rows(csv) < 6 and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.005)
+            assert proc.poll() is None, "fosc sweep ended before it could be signalled"
+            proc.send_signal(getattr(signal, sig))  # to fosc alone: it must stop its solver itself
+            rc = proc.wait(timeout=60)
+            time.sleep(0.5)
+            with pytest.raises(ProcessLookupError):  # nothing of the sweep left running, the solver neither
+                os.killpg(proc.pid, 0)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+    text = (tmp_path / "err").read_text()
+    assert rc == (143 if sig == "SIGTERM" else 130), text
+    assert ("terminated (SIGTERM)" if sig == "SIGTERM" else "error: interrupted") in text
+    assert "Traceback" not in text
+    partial = read_history(st / "results" / "pitch_a0.h5")
+    assert not partial.complete and 6 <= len(partial.data) < 24
+    assert not (st / "cases" / "flap_a0").exists()
+
+
 def test_interrupted_lfd_run_says_so_and_resumes(tmp_path, anf_tiny_mesh, solver_available):
     """`fosc run --method lfd` stopped by Ctrl-C in its steady start: exit 130, the LFD case says
     interrupted (not running), and the same command again resumes the steady start from its

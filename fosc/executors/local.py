@@ -5,6 +5,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
 from fosc.errors import FoscError
+from fosc.lock import interrupt_solvers
 
 from .base import CaseTask, Executor, SweepObserverLike, run_task
 
@@ -31,10 +32,14 @@ class LocalExecutor(Executor):
         try:
             for fut in as_completed([pool.submit(one, t) for t in tasks]):
                 outcomes.extend(fut.result())
-        except BaseException:
-            # Ctrl-C: start no further task. The running solvers got the terminal's SIGINT
-            # themselves; their threads write the partial histories and release the locks.
+        except BaseException as exc:
+            # Ctrl-C or SIGTERM: start no further task, and stop the running solvers. A terminal's
+            # Ctrl-C reaches them too, but `kill <fosc>` or a scheduler's SIGTERM reaches fosc alone,
+            # and the interpreter's exit would wait for each worker's solver to end its case. Their
+            # threads then write the partial histories and release the locks.
             pool.shutdown(wait=False, cancel_futures=True)
+            if isinstance(exc, KeyboardInterrupt):
+                interrupt_solvers()
             raise
         pool.shutdown()
         return outcomes
