@@ -1,6 +1,7 @@
 """The `fosc` command line: help, exit codes, messages on stderr, nothing written on bad input."""
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -236,6 +237,28 @@ def _rows(csv: Path) -> int:
         return 0
 
 
+def _signal_after_rows(cmd: list[str], csv: Path, rows: int, send, stdout, stderr) -> tuple[subprocess.Popen, int]:
+    """Start `cmd` in its own session, wait until `csv` has `rows` rows, then `send(proc)` (a signal
+    to fosc or to its group) and wait for fosc to end; (the process, its exit code). fosc still
+    running after 60 s is killed with its group; what else of the group outlives fosc is the
+    caller's to check."""
+    import signal
+    import time
+
+    proc = subprocess.Popen(cmd, stdout=stdout, stderr=stderr, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while _rows(csv) < rows and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert proc.poll() is None, f"fosc {cmd[1]} ended before it could be signalled"
+        send(proc)
+        rc = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return proc, rc
+
+
 def _slow_smoke_spec(tmp_path: Path) -> str:
     """The smoke spec with every time step held to 30 inner iterations: a step takes ~0.1 s instead
     of ~0.01 s, so a signal sent a few steps in surely lands before the run ends."""
@@ -270,23 +293,11 @@ def test_interrupted_run_resumes_from_checkpoint(tmp_path, anf_tiny_mesh, solver
            "--steps-per-cycle", "24", "--threads", "1", "--study", str(st)]
     case_dir = st / "cases" / "pitch_a0"
     csv = case_dir / "history.csv"
+    sends = {"ctrl-c": lambda p: p.send_signal(signal.SIGINT),
+             "term": lambda p: p.send_signal(signal.SIGTERM),  # to fosc alone: it must stop its solver itself
+             "kill": lambda p: os.killpg(p.pid, signal.SIGKILL)}
     with open(tmp_path / "out1", "w") as out, open(tmp_path / "err1", "w") as err:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=err, start_new_session=True)
-        try:
-            deadline = time.monotonic() + 120
-            while _rows(csv) < every + 2 and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.005)
-            assert proc.poll() is None, "fosc run ended before it could be interrupted"
-            if how == "ctrl-c":
-                proc.send_signal(signal.SIGINT)
-            elif how == "term":
-                proc.send_signal(signal.SIGTERM)  # to fosc alone: it must stop its solver itself
-            else:
-                os.killpg(proc.pid, signal.SIGKILL)
-            rc = proc.wait(timeout=60)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
+        _, rc = _signal_after_rows(cmd, csv, every + 2, sends[how], out, err)
     time.sleep(0.3)
     before = pd.read_csv(csv)
     time.sleep(0.3)
@@ -332,7 +343,6 @@ def test_interrupted_sweep_starts_no_further_case_and_resumes(tmp_path, anf_tiny
     `fosc sweep`: it stops at once (exit 130) instead of going on with the queued cases; the same
     command again resumes the interrupted case from its checkpoint and runs the rest."""
     import signal
-    import time
 
     from conftest import seed_study_mesh
     from fosc.history import read_history
@@ -343,17 +353,7 @@ def test_interrupted_sweep_starts_no_further_case_and_resumes(tmp_path, anf_tiny
            "--study", str(st)]
     csv = st / "cases" / "pitch_a0" / "history.csv"
     with open(tmp_path / "err1", "w") as err:
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
-        try:
-            deadline = time.monotonic() + 120
-            while _rows(csv) < 8 and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.005)
-            assert proc.poll() is None, "fosc sweep ended before it could be interrupted"
-            os.killpg(proc.pid, signal.SIGINT)
-            rc = proc.wait(timeout=60)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
+        _, rc = _signal_after_rows(cmd, csv, 8, lambda p: os.killpg(p.pid, signal.SIGINT), subprocess.DEVNULL, err)
     assert rc == 130 and "error: interrupted" in (tmp_path / "err1").read_text()
     assert not (st / "cases" / "flap_a0").exists()  # the queued case was not started
     partial = read_history(st / "results" / "pitch_a0.h5")
@@ -386,20 +386,15 @@ def test_a_signal_to_fosc_sweep_alone_stops_its_running_solver(tmp_path, anf_tin
            "--jobs", "1", "--study", str(st)]
     csv = st / "cases" / "pitch_a0" / "history.csv"
     with open(tmp_path / "err", "w") as err:
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
-        try:
-            deadline = time.monotonic() + 120
-            while _rows(csv) < 6 and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.005)
-            assert proc.poll() is None, "fosc sweep ended before it could be signalled"
-            proc.send_signal(getattr(signal, sig))  # to fosc alone: it must stop its solver itself
-            rc = proc.wait(timeout=60)
-            time.sleep(0.5)
-            with pytest.raises(ProcessLookupError):  # nothing of the sweep left running, the solver neither
-                os.killpg(proc.pid, 0)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
+        # to fosc alone: it must stop its solver itself
+        proc, rc = _signal_after_rows(cmd, csv, 6, lambda p: p.send_signal(getattr(signal, sig)), subprocess.DEVNULL, err)
+    time.sleep(0.5)
+    try:
+        with pytest.raises(ProcessLookupError):  # nothing of the sweep left running, the solver neither
+            os.killpg(proc.pid, 0)
+    finally:
+        with contextlib.suppress(ProcessLookupError):  # a solver left behind: do not leak it
+            os.killpg(proc.pid, signal.SIGKILL)
     text = (tmp_path / "err").read_text()
     assert rc == (143 if sig == "SIGTERM" else 130), text
     assert ("terminated (SIGTERM)" if sig == "SIGTERM" else "error: interrupted") in text

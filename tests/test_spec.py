@@ -219,6 +219,8 @@ def test_boundary_condition_type_checked(anf_data):
 def test_boundary_conditions_default_by_marker_name(anf):
     assert anf.boundary_conditions(["wall", "symmetry", "farfield", "outflow"]) == {
         "wall": "wall", "symmetry": "symmetry", "farfield": "farfield", "outflow": "outflow"}
+    with pytest.raises(FoscError, match="fins"):
+        anf.boundary_conditions(["fins"])
 
 
 def test_the_bundled_solver_takes_the_exit_plane_as_a_characteristic_far_field(anf):
@@ -231,8 +233,6 @@ def test_the_bundled_solver_takes_the_exit_plane_as_a_characteristic_far_field(a
     own = anf.model_copy(deep=True)
     own.solver.boundary_conditions["outflow"] = "outflow"
     assert own.boundary_conditions(markers, adapter_class("bundled").default_boundary_conditions)["outflow"] == "outflow"
-    with pytest.raises(FoscError, match="fins"):
-        anf.boundary_conditions(["fins"])
 
 
 def test_missing_case_file_rejected(tmp_path):
