@@ -106,8 +106,8 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     S.limiter_frozen = true;
   }
   if (newton_cfg && st.newton) upd.start_steady_newton(st.res_switch);
-  // local CFL: follows the ramp, halved in a cell whose update had to be damped (positivity),
-  // then regrows by cfl_growth per iteration
+  // local CFL: follows the ramp, cut in a cell whose update had to be damped (positivity),
+  // then regrown (local_cfl_after_update)
   std::vector<double> cflc(n, cfg.cfl_min);
   if (restart && restart->cflc.size() == (size_t)n) cflc = restart->cflc;
   // (order = 1: the scheme's own order from the start, so the settled-forces stop applies to it;
@@ -250,7 +250,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     }
 #pragma omp parallel for schedule(static)
     for (int c = 0; c < n; ++c)
-      cflc[c] = S.damp[c] ? std::max(cfg.cfl_floor, 0.5 * cflc[c]) : cflc[c] * cfg.cfl_growth;
+      cflc[c] = local_cfl_after_update(S.damp[c], cflc[c], cfg, HUGE_VAL);
     if (ck_clock.due(it, cfg.steady_max_iter)) {
       write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0, &st));
       ck_clock.written();
