@@ -10,7 +10,8 @@ wall time of each invocation of this script (runs.json in the study, copied besi
 from __future__ import annotations
 
 import argparse
-import datetime as dt
+import json
+import math
 import shutil
 import subprocess
 import sys
@@ -20,7 +21,8 @@ from pathlib import Path
 
 from common import REPO, FOSC, Store, describe_provenance, machine_load, say, start_record
 
-from fosc.history import read_history
+from fosc.history import read_history, seconds_between
+from fosc.lfd_case import lfd_case_name
 from fosc.io import write_atomic
 from fosc.verification import ANF_RANS_ALPHA0
 
@@ -29,10 +31,30 @@ ALPHAS = "0,5,10,15,20,25,30,35,45,55,65,75,85"
 MODES = "pitch,plunge,flap"
 
 
-def _case_seconds(results: Path) -> tuple[float, list[list[str]], Counter]:
-    """Sum of the run times of the cases (an LFD angle counted once), one row per case and the
-    fosc commits the cases were computed at (with their counts)."""
-    total, seen_lfd, rows, commits = 0.0, set(), [], Counter()
+def _lfd_attempt(results: Path, a) -> tuple[str, float] | None:
+    """The LFD attempt a time-domain case of `--method auto` fell back from, and its run time:
+    from the record (lfd_attempt_case / lfd_attempt_seconds, since 2026-12-24) or, for an older
+    record, from the attempt's case.json, if that still describes the run that sent this mode
+    to the time domain (a later LFD run of the angle for other modes overwrites it)."""
+    if a.get("lfd_attempt_case"):
+        return str(a["lfd_attempt_case"]), float(a["lfd_attempt_seconds"])
+    if a.get("method") != "time_domain" or not str(a.get("method_note", "")).startswith("auto:"):
+        return None
+    name = lfd_case_name(round(math.degrees(float(a["alpha0"])), 6))
+    try:
+        cj = json.loads((results.parent / "cases" / name / "case.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if str(a.get("mode")) not in cj.get("modes", []) or not cj.get("finished"):
+        return None
+    return name, seconds_between(cj["started"], cj["finished"])
+
+
+def _case_seconds(results: Path) -> tuple[float, float, list[list[str]], Counter]:
+    """Sum of the run times of the cases (an LFD angle counted once), of which the LFD attempts
+    that gave no base state (auto then ran the time domain; counted once per angle), one row per
+    case and the fosc commits the cases were computed at (with their counts)."""
+    total, attempts, seen_lfd, rows, commits = 0.0, 0.0, set(), [], Counter()
     for p in sorted(results.glob("*_a*.h5")):
         try:
             h = read_history(p)
@@ -40,15 +62,21 @@ def _case_seconds(results: Path) -> tuple[float, list[list[str]], Counter]:
             continue
         a = h.attrs
         commits[str(a["fosc_commit"])[:10] if a.get("fosc_commit") else "not recorded"] += 1
-        t0, t1 = (dt.datetime.fromisoformat(str(a[k]).replace("Z", "+00:00")) for k in ("started", "finished"))
-        secs = (t1 - t0).total_seconds()
+        secs = seconds_between(a["started"], a["finished"])
         key = a.get("lfd_case")
         if a.get("method") != "lfd" or key not in seen_lfd:
             total += secs
             seen_lfd.add(key)
-        rows.append([h.name, str(a.get("method", "")), str(a.get("steady_status", "")), f"{secs:.0f}",
-                     str(a.get("method_note", "")) or "-"])
-    return total, rows, commits
+        note = str(a.get("method_note", "")) or "-"
+        tried = _lfd_attempt(results, a)
+        if tried is not None:
+            note += f" (LFD attempt {tried[1]:.0f} s)"
+            if ("attempt", tried[0]) not in seen_lfd:
+                total += tried[1]
+                attempts += tried[1]
+                seen_lfd.add(("attempt", tried[0]))
+        rows.append([h.name, str(a.get("method", "")), str(a.get("steady_status", "")), f"{secs:.0f}", note])
+    return total, attempts, rows, commits
 
 
 def main(argv=None) -> int:
@@ -98,7 +126,7 @@ def main(argv=None) -> int:
                      "wall_s": round(wall, 1), "date": started["start"]["date"],
                      "provenance": {**started, "end": machine_load()}})
         store.put("runs", {"runs": runs}, started)
-    case_s, rows, commits = _case_seconds(study / "results")
+    case_s, attempt_s, rows, commits = _case_seconds(study / "results")
 
     tmp = args.out.with_name(args.out.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -114,7 +142,10 @@ def main(argv=None) -> int:
              "", f"and copies `{study.name}/report/` here. The report itself: [summary.md](summary.md). Crosses in "
              "its plots: the transient RANS (SA) values at alpha 0 of docs/reference.md.", "",
              f"**Wall time: {case_s / 60:.1f} min** of solver runs (the cases' own run times summed, an LFD angle "
-             f"once; the study may have been run in several invocations: runs.json).",
+             f"once; the study may have been run in several invocations: runs.json), of which "
+             f"{attempt_s / 60:.1f} min were LFD steady starts that gave no base state, after which `--method "
+             f"auto` ran the time domain (the table's \"LFD attempt\"; an attempt whose case.json a later LFD run "
+             f"of the angle overwrote is not counted).",
              f"Invocations: " + "; ".join(f"{r['date']}: {r['wall_s'] / 60:.1f} min (sweep exit {r['sweep_exit']})"
                                            for r in runs) + ".",
              "", describe_provenance([r for r in runs if "provenance" in r]),

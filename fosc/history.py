@@ -94,6 +94,12 @@ def now_iso() -> str:
     return _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z")
 
 
+def seconds_between(started: str, finished: str) -> float:
+    """Seconds from one now_iso() stamp to another (a case's `started` to its `finished`)."""
+    t0, t1 = (_dt.datetime.fromisoformat(str(t).replace("Z", "+00:00")) for t in (started, finished))
+    return (t1 - t0).total_seconds()
+
+
 # --------------------------------------------------------------------------------------
 # writing
 # --------------------------------------------------------------------------------------

@@ -49,7 +49,7 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
     held under its case lock for the whole group, fallback included: if another process holds
     it, wait at most `lock_wait` s (None: as long as it takes) and return "busy" outcomes then."""
     from fosc import lfd
-    from fosc.history import now_iso, write_history
+    from fosc.history import now_iso, seconds_between, write_history
 
     method = spec.motion.method
     bad = [m for m in modes if m not in OSCILLATING_MODES]
@@ -151,9 +151,13 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
         if raw is not None:
             write_case_json(job, steady, {"started": started, "finished": finished, "status": "complete",
                                           "method": method, "modes": list(todo)})
+        # what the LFD attempt cost goes with each mode it sent to the time domain, so that a
+        # study's wall time counts the attempt (once per angle: lfd_attempt_case)
+        attempt = {"lfd_attempt_case": job.name, "lfd_attempt_seconds": seconds_between(started, finished)}
         for m, steady_status in fallback:
             outcomes.append(_time_domain_instead(specs[m], m, alpha, steady_status, study, force, threads, mesh, log,
-                                                 case_progress(case_name(m, alpha)) if case_progress else progress))
+                                                 case_progress(case_name(m, alpha)) if case_progress else progress,
+                                                 attempt))
     finally:
         lock.release()
     return outcomes
@@ -161,8 +165,9 @@ def run_lfd_cases(spec: CaseSpec, modes: Sequence[str], alpha0_deg: float, study
 
 def _time_domain_instead(spec: CaseSpec, mode: str, alpha: float, steady_status: str, study: Study, force: bool,
                          threads: int | None, mesh, log: Callable[[str], None] | None,
-                         progress: Progress | None) -> CaseOutcome:
-    """auto: a mode whose steady start is no base state, in the time domain; its outcome says why."""
+                         progress: Progress | None, attempt: dict | None = None) -> CaseOutcome:
+    """auto: a mode whose steady start is no base state, in the time domain; its outcome says why,
+    and its history carries the LFD attempt's case and run time (`attempt`)."""
     name = case_name(mode, alpha)
     note = f"auto: steady start {steady_status}, so the time domain instead of LFD"
     if log is not None:
@@ -170,7 +175,7 @@ def _time_domain_instead(spec: CaseSpec, mode: str, alpha: float, steady_status:
     td = apply_overrides(spec, method="time_domain")
     try:
         out = run_case(td, mode, alpha, study.root, progress=progress, force=force, threads=threads, mesh=mesh,
-                       log=log, method_note=note)
+                       log=log, method_note=note, method_attrs=attempt)
     except FoscError as exc:  # this mode failed; the angle's other modes (and the LFD records) are kept
         return CaseOutcome(name, mode, alpha, "failed", study.history_path(name), f"{note}; {exc.message}", exc)
     out.message = f"{note}; {out.message}"

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -232,9 +234,11 @@ def test_anf_lfd_equals_the_time_domain_on_a_tiny_mesh(tmp_path, mesh_cache, mod
 def test_auto_method_uses_lfd_where_the_steady_start_converges_else_the_time_domain(tmp_path, mesh_cache):
     """`--method auto` on the plate tiny: with the steady start converged every mode is an LFD
     record; with a steady start cut at 20 iterations (not converged) the solver skips the linear
-    solves and the modes run in the time domain, their histories saying why."""
+    solves and the modes run in the time domain, their histories saying why and what the LFD
+    attempt cost (so that a study's wall time counts it: benchmarks/anf_study.py)."""
+    import json
     from conftest import spec_with_settings
-    from fosc.history import read_history
+    from fosc.history import read_history, seconds_between
     from fosc.separate import separate
     from fosc.spec import apply_overrides
     from fosc.sweep import run_sweep
@@ -254,6 +258,18 @@ def test_auto_method_uses_lfd_where_the_steady_start_converges_else_the_time_dom
     assert o.status == "done" and "time domain" in o.message
     attrs = read_history(o.history).attrs
     assert attrs["method"] == "time_domain" and "unsteady" in attrs["method_note"]
+    attempt = json.loads((tmp_path / "fallback" / "cases" / "lfd_a0" / "case.json").read_text())
+    assert attrs["lfd_attempt_case"] == "lfd_a0"
+    assert attrs["lfd_attempt_seconds"] == seconds_between(attempt["started"], attempt["finished"])
+    assert attrs["started"] >= attempt["finished"]  # the time domain's own run time excludes the attempt
+    # the study's wall time (make anf-study's README) is the time domain's run plus the attempt, once
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from anf_study import _case_seconds
+
+    total, attempts, rows, _ = _case_seconds(tmp_path / "fallback" / "results")
+    assert attempts == attrs["lfd_attempt_seconds"]
+    assert total == seconds_between(attrs["started"], attrs["finished"]) + attempts
+    assert "LFD attempt" in rows[0][4]
 
 
 @pytest.mark.slow
