@@ -266,8 +266,9 @@ def _run_locked(spec: CaseSpec, study: Study, name: str, hist_path: Path, adapte
     write_case_json(job, spec, {"started": started, "finished": finished, "status": status,
                                 "history": str(hist_path), "rows": len(data), **raw.attrs, **cycling})
     if raw.attrs.get("steady_status") == "unsteady" and log is not None:
-        how = ("its residual stalled (steady_giveup_window)" if raw.attrs.get("steady_ended") == "stalled"
-               else "steady_max_iter")
+        how = {"stalled": "its residual stalled (steady_giveup_window)",
+               "newton_failed": "its Newton steps kept failing (steady_newton_max_failures)"}.get(
+                   str(raw.attrs.get("steady_ended")), "steady_max_iter")
         log(f"case {name}: the steady start neither converged nor settled in "
             f"{raw.attrs.get('steady_iterations')} iterations, stopped by {how} (steady_status = unsteady in the history)")
     if not raw.complete:

@@ -87,6 +87,10 @@ class BundledSettings(BaseModel):
         "steady_stall_drop) for this many iterations (0 = run to steady_max_iter; must be > steady_stall_window). "
         "ANF coarse alpha 35 and 75: no new low after iteration 235 of 800; ANF tiny first order: 194 iterations "
         "without one before it settled, docs/solver.md \"Give up on a stalled start\"")
+    steady_newton_max_failures: int = Field(
+        10, ge=0, description="steady newton: stop as unsteady once this many Newton steps' linear solves have failed "
+        "(each replaced by an LU-SGS update; 0 = never). ANF medium LFD starts: at most 4 failed in those that converged "
+        "or settled, 14-133 in those that ended unsteady or diverged, docs/solver.md \"Give up on failing Newton steps\"")
     steady_newton_restarts: int = Field(
         2, ge=0, description="steady newton: restart the Newton stage's pseudo-time (SER from the current residual, local "
         "CFL from cfl_min) when its residual made no new low for steady_stall_window iterations, at most this many times; "
@@ -332,7 +336,8 @@ def steady_status_attrs(case_dir: Path) -> dict[str, object]:
     steady_status = converged (residual criterion: the mean flow's and, model = sa, the nu_tilde
     equation's residual both down by steady_tol) | settled (forces and moments) | unsteady
     (neither: the start is not a steady state), steady_ended (which test stopped it: residual | forces |
-    stalled, the give-up test of steady_giveup_window | max_iter), steady_iterations,
+    stalled, the give-up test of steady_giveup_window | newton_failed, steady_newton_max_failures |
+    max_iter), steady_iterations,
     steady_residual_drop, steady_sa_residual_drop (model = sa), steady_force_spread. Empty if the solver wrote none (no steady phase)."""
     path = case_dir / "steady.json"
     if not path.exists():

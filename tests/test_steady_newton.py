@@ -214,3 +214,38 @@ def test_restart_before_the_give_up_is_bit_for_bit(tmp_path, mesh_cache):
     assert second < step < at, (second, step, at)
     assert _iteration_of(log, ": no new residual low") == at
     pd.testing.assert_frame_equal(full[COLS], resumed[COLS], check_exact=True)
+
+
+# --- giving up: a Newton stage whose linear solves keep failing (steady_newton_max_failures) ---------
+# one GMRES iteration per Newton step leaves ~0.9-0.95 of the right-hand side on the plate: every
+# Newton step "fails" and is replaced by an LU-SGS update
+FAILING = {"steady_solver": "newton", "gmres_max_iter": 1, "steady_newton_max_failures": 3}
+
+
+def _failures(log: str) -> list[int]:
+    return [int(m) for m in re.findall(r"iteration (\d+): Newton step failed", log)]
+
+
+def test_a_newton_stage_whose_linear_solves_keep_failing_gives_up_as_unsteady(tmp_path, mesh_cache):
+    """At the third failed Newton step the start ends, unsteady, steady.json naming the test; with
+    the test off (0) the same start runs on past three failures and does not end on it."""
+    _, raw, log = _steady(tmp_path, mesh_cache, "fail", **FAILING)
+    assert raw.attrs["steady_status"] == "unsteady" and raw.attrs["steady_ended"] == "newton_failed"
+    assert "3 Newton steps failed: giving up (steady_newton_max_failures)" in log
+    fails = _failures(log)
+    assert len(fails) == 3 and fails[-1] == int(raw.attrs["steady_iterations"])
+    _, off, off_log = _steady(tmp_path, mesh_cache, "off", **{**FAILING, "steady_newton_max_failures": 0})
+    assert len(_failures(off_log)) > 3 and off.attrs["steady_ended"] != "newton_failed"
+
+
+def test_restart_keeps_the_count_of_failed_newton_steps(tmp_path, mesh_cache):
+    """Killed after the second failed Newton step and restarted from its checkpoint: the count
+    comes back from the checkpoint, so the start gives up at the same iteration as the run
+    through (a count restarted at 0 would need three more failures)."""
+    settings = {**TO_RESIDUAL, **FAILING, "checkpoint_every": 1}
+    full, full_log, resumed, log, step = _killed_and_resumed(
+        tmp_path, mesh_cache, settings, lambda log: _failures(log)[1] + 1)
+    fails = _failures(full_log)
+    assert fails[1] <= step < fails[2], (fails, step)  # the checkpoint after the second failure
+    assert _iteration_of(log, " Newton steps failed: giving up") == fails[2]
+    pd.testing.assert_frame_equal(full[COLS], resumed[COLS], check_exact=True)

@@ -125,6 +125,7 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"steady_stall_drop", real(&Config::steady_stall_drop)},
       {"steady_giveup_window", integer(&Config::steady_giveup_window)},
       {"steady_newton_restarts", integer(&Config::steady_newton_restarts)},
+      {"steady_newton_max_failures", integer(&Config::steady_newton_max_failures)},
       {"newton_cfl_start", real(&Config::newton_cfl_start)},
       {"newton_cfl_max", real(&Config::newton_cfl_max)},
       {"inner_max_iter", integer(&Config::inner_max_iter)},
@@ -268,6 +269,8 @@ void check_config(const Config& c) {
     throw FoscError(2, "config key 'steady_stall_drop' must be in [0, 1) (0 = no stall test)");
   if (c.steady_giveup_window != 0 && c.steady_giveup_window <= c.steady_stall_window)
     throw FoscError(2, "config key 'steady_giveup_window' must be 0 (off) or > steady_stall_window (the stall test acts first)");
+  if (c.steady_newton_max_failures < 0)
+    throw FoscError(2, "config key 'steady_newton_max_failures' must be >= 0 (0 = never give up on failed solves)");
   if (c.steady_newton_restarts < 0) throw FoscError(2, "config key 'steady_newton_restarts' must be >= 0 (0 = never)");
   if (!(c.newton_cfl_start > 0)) throw FoscError(2, "config key 'newton_cfl_start' must be > 0");
   if (!(c.newton_cfl_max >= c.newton_cfl_start)) throw FoscError(2, "config key 'newton_cfl_max' must be >= newton_cfl_start");

@@ -67,6 +67,7 @@ struct Config {
   int steady_stall_window;         // ... or once the residual stalls: over this many second-order iterations
   double steady_stall_drop;        // ... it fell by less than this fraction (0 = no stall test)
   int steady_giveup_window;        // unsteady once the residual made no new low (by steady_stall_drop) for this many iterations (0 = off)
+  int steady_newton_max_failures;  // Newton stage: give up as unsteady after this many failed linear solves (0 = never)
   int steady_newton_restarts;      // Newton stage: restart the pseudo-time on a stall at most this many times (0 = never)
   double newton_cfl_start;         // steady Newton: SER pseudo-time CFL cfl_start * res_switch / res ...
   double newton_cfl_max;           // ... at most this (gmres_cfl_max is the dual-time Newton's)

@@ -81,10 +81,11 @@ Checkpoint steady_checkpoint(const Solver& S, int it, double res0, const std::ve
     ck.sa_res0 = sa_res0;
   }
   if (stage) {
-    ck.has_stage = 1;
+    ck.has_stage = 2;
     ck.newton = stage->newton ? 1 : 0;
     ck.second_iter = stage->second_iter;
     ck.res_switch = stage->res_switch;
+    ck.newton_failed = stage->newton_failed;
   }
   return ck;
 }
@@ -132,7 +133,8 @@ void write_checkpoint(const std::string& path, int64_t ncell, const Checkpoint& 
   }
   if (ck.has_stage)
     ok = ok && std::fwrite(&ck.has_stage, 4, 1, f) == 1 && std::fwrite(&ck.newton, 4, 1, f) == 1 &&
-         std::fwrite(&ck.second_iter, 4, 1, f) == 1 && std::fwrite(&ck.res_switch, 8, 1, f) == 1;
+         std::fwrite(&ck.second_iter, 4, 1, f) == 1 && std::fwrite(&ck.res_switch, 8, 1, f) == 1 &&
+         (ck.has_stage < 2 || std::fwrite(&ck.newton_failed, 4, 1, f) == 1);
   ok = (std::fclose(f) == 0) && ok;
   if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) throw FoscError(4, "cannot write checkpoint '" + path + "'");
 }
@@ -184,9 +186,11 @@ Checkpoint read_checkpoint(const std::string& path, int64_t ncell) {
       if (ok && std::fread(&ck.sa_res0, 8, 1, f) != 1) ck.sa_res0 = 0;
     }
     // steady stage of steady_solver = newton (absent otherwise)
-    if (ok && std::fread(&ck.has_stage, 4, 1, f) == 1 && ck.has_stage == 1) {
+    // (has_stage 1: written before the failure count was kept; 2: with it)
+    if (ok && std::fread(&ck.has_stage, 4, 1, f) == 1 && (ck.has_stage == 1 || ck.has_stage == 2)) {
       ok = std::fread(&ck.newton, 4, 1, f) == 1 && std::fread(&ck.second_iter, 4, 1, f) == 1 &&
-           std::fread(&ck.res_switch, 8, 1, f) == 1;
+           std::fread(&ck.res_switch, 8, 1, f) == 1 &&
+           (ck.has_stage == 1 || std::fread(&ck.newton_failed, 4, 1, f) == 1);
     } else {
       ck.has_stage = 0;
     }

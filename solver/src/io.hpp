@@ -46,6 +46,7 @@ struct Checkpoint {
   int32_t newton = 0;              // 1: the Newton-GMRES stage has started
   int32_t second_iter = 0;         // iteration of the first second-order evaluation (stall window)
   double res_switch = 0;           // residual at the switch to Newton (its SER reference)
+  int32_t newton_failed = 0;       // Newton steps replaced by LU-SGS so far (has_stage 2; 1: older, none)
 };
 
 // The steady phase's stage for the checkpoint (steady_solver = newton)
@@ -53,6 +54,7 @@ struct SteadyStage {
   bool newton = false;
   int second_iter = 0;
   double res_switch = 0;
+  int newton_failed = 0;  // Newton steps whose linear solve failed (steady_newton_max_failures)
 };
 
 // The one place a checkpoint is assembled from the solver state. Steady phase: U after iteration

@@ -75,7 +75,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   int it = it0;
   bool converged = false, settled = false;
   double res = 0, tstart = now();
-  int newton_failed = 0;  // Newton steps replaced by LU-SGS (this run, for the log)
+  int newton_failed = 0;  // Newton steps replaced by LU-SGS this run (for the log)
   SteadyMonitor mon;
   CheckpointClock ck_clock(cfg.checkpoint_every, cfg.checkpoint_seconds);
   // the loosened start of a case with a transient cycle (ANF coarse 16 x 2: settled at 1e-3 after
@@ -99,6 +99,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     st.newton = restart->newton != 0;
     st.second_iter = restart->second_iter;
     st.res_switch = restart->res_switch;
+    st.newton_failed = restart->newton_failed;
   }
   const bool stall_watch = (newton_cfg && !st.newton) || (stall_freeze && !(restart && restart->frozen));
   if (restart && restart->frozen) {
@@ -116,7 +117,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   if (second_started && st.second_iter == 0) st.second_iter = it0 + 1;  // no first-order start (or an older checkpoint)
   // give up (steady_giveup_window): no new low of the second-order residual for that many iterations
   ProgressWatch watch;
-  bool gave_up = false;
+  bool gave_up = false, newton_gave_up = false;  // steady_giveup_window / steady_newton_max_failures
   // the Newton stage's pseudo-time restart on a stall (steady_monitor.hpp NewtonRestart); the
   // local CFL is reset only where it regrows (cfl_growth > 1)
   NewtonRestart restarter;
@@ -235,8 +236,18 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     if (how == 2) {
       st.res_switch = upd.newton_res_switch();
       ++newton_failed;
+      ++st.newton_failed;
       std::printf("iteration %d: Newton step failed (GMRES residual %.3e of its right-hand side): LU-SGS update, SER restarted\n",
                   it, upd.krylov()->last_rel);
+      // a Newton stage whose linear solves keep failing finds no steady state: on the ANF medium
+      // (Euler, LFD starts) the starts that converged or settled had at most 4 failed solves, those
+      // that ended unsteady or diverged 14-133, after 250-550 dear Newton iterations
+      if (cfg.steady_newton_max_failures > 0 && st.newton_failed >= cfg.steady_newton_max_failures) {
+        std::printf("iteration %d: %d Newton steps failed: giving up (steady_newton_max_failures)\n", it,
+                    st.newton_failed);
+        newton_gave_up = true;
+        break;
+      }
     }
     int damped = S.update(U.data(), dU.data());
     if (damped > 0) std::printf("iteration %d: update damped in %d cells\n", it, damped);
@@ -264,6 +275,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
               converged ? (S.turbulent ? "converged (residual criterion: mean flow and SA)" : "converged (residual criterion)")
               : settled ? "forces settled (CN, Cm spread over the window below steady_force_tol)"
               : gave_up ? "UNSTEADY: neither converged nor settled, the residual stalled (steady_giveup_window)"
+              : newton_gave_up ? "UNSTEADY: neither converged nor settled, the Newton steps kept failing (steady_newton_max_failures)"
                         : "UNSTEADY: neither converged nor settled by steady_max_iter",
               el, el > 0 ? (double)(it - it0) * n / el : 0.0);
   const double sa_drop = S.turbulent && res_sa0 > 0 ? res_sa / res_sa0 : NAN;
@@ -280,8 +292,10 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
   r.iterations = it;
   r.res0 = res0;
   r.sa_res0 = res_sa0;
-  // ended: which criterion stopped the start (residual | forces | stalled: the give-up test | max_iter)
+  // ended: which criterion stopped the start (residual | forces | stalled: the give-up test |
+  // newton_failed: steady_newton_max_failures | max_iter)
   write_steady_status(r, res0 > 0 ? res / res0 : 0.0, sa_drop, mon, cfg,
-                      converged ? "residual" : settled ? "forces" : gave_up ? "stalled" : "max_iter");
+                      converged ? "residual" : settled ? "forces" : gave_up ? "stalled"
+                      : newton_gave_up ? "newton_failed" : "max_iter");
   return r;
 }
