@@ -180,6 +180,9 @@ class CaseLock:
         self.children: list[tuple[int, int | None]] = []
         self.holder: LockRecord | None = None  # who had it when acquire gave up
         self.lost = threading.Event()
+        # set by interrupt_solvers: the work under this lock is being stopped, so no further
+        # solver starts under it and a solver's exit is an interruption, not a failure
+        self.interrupted = threading.Event()
         self._held = False
         self._outer: CaseLock | None = None
         self._mutex = threading.Lock()
@@ -392,14 +395,30 @@ def held_locks() -> list[CaseLock]:
 
 
 def interrupt_solvers() -> int:
-    """SIGINT to the running solvers of the cases this process holds (they write their partial
-    histories and their runs release the locks); how many were signalled. A recorded solver
-    that has ended already is left alone (signal_process)."""
+    """Stop the work of the cases this process holds: each lock is marked interrupted (its thread
+    starts no further solver, interrupt_requested) and its running solvers get SIGTERM (their
+    runs write the partial histories and release the locks); how many were signalled. SIGTERM,
+    not SIGINT: a solver started from a script's background job (`fosc sweep ... &`) inherits
+    SIGINT ignored and ran on (found 2026-12-24). A recorded solver that has ended already is
+    left alone (signal_process)."""
     n = 0
     for lock in held_locks():
+        lock.interrupted.set()
         for pid, start in list(lock.children):
-            n += signal_process(pid, start, signal.SIGINT)
+            n += signal_process(pid, start, signal.SIGTERM)
     return n
+
+
+def interrupt_requested() -> bool:
+    """Whether the case lock this thread works under, or a group lock around it, was marked by
+    interrupt_solvers: then a solver's exit is the interruption (an LFD group must not take it
+    for a failed steady start and fall back to the time domain) and no new solver starts."""
+    lock = getattr(_current, "lock", None)
+    while lock is not None:
+        if lock.interrupted.is_set():
+            return True
+        lock = lock._outer
+    return False
 
 
 def register_child(pid: int) -> None:

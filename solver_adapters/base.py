@@ -4,6 +4,7 @@ into a log. The contract itself (CaseJob, RawHistory, SolverAdapter) is the core
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -11,7 +12,7 @@ from typing import Any, Callable, Sequence
 from fosc.adapter import SolverAdapter
 from fosc.errors import FoscError
 from fosc.io import write_atomic
-from fosc.lock import register_child
+from fosc.lock import interrupt_requested, register_child
 
 TEMPLATE_ROOT = Path(__file__).resolve().parent.parent / "templates"
 
@@ -50,7 +51,12 @@ def render_template(template_dir: Path, name: str, dest: Path, context: dict[str
 def stream_subprocess(cmd: Sequence[str], cwd: Path, log_path: Path,
                       on_line: Callable[[str], None] | None = None,
                       env: dict[str, str] | None = None) -> int:
-    """Run a command (no shell), tee its output into a log file, hand each line to on_line."""
+    """Run a command (no shell), tee its output into a log file, hand each line to on_line.
+    KeyboardInterrupt instead of a start once the work of this thread's case lock is being stopped
+    (fosc.lock.interrupt_solvers, from a signal to fosc), and instead of the exit code of a
+    command stopped by it or by SIGINT / SIGTERM of its own."""
+    if interrupt_requested():
+        raise KeyboardInterrupt
     # line-buffered: `tail -f solver.log` follows a slow run as it goes (the solver flushes per line)
     with open(log_path, "a", buffering=1) as log:
         log.write("$ " + " ".join(map(str, cmd)) + "\n")
@@ -68,4 +74,10 @@ def stream_subprocess(cmd: Sequence[str], cwd: Path, log_path: Path,
             proc.kill()
             proc.wait()
             raise
-        return proc.wait()
+        rc = proc.wait()
+        # stopped, not failed: by interrupt_solvers, or by a signal to the solver itself (Ctrl-C
+        # reaches it with fosc, maybe before interrupt_solvers has marked the lock); a run that
+        # finished is kept
+        if rc in (-signal.SIGINT, -signal.SIGTERM) or (rc != 0 and interrupt_requested()):
+            raise KeyboardInterrupt
+        return rc

@@ -237,15 +237,18 @@ def _rows(csv: Path) -> int:
         return 0
 
 
-def _signal_after_rows(cmd: list[str], csv: Path, rows: int, send, stdout, stderr) -> tuple[subprocess.Popen, int]:
+def _signal_after_rows(cmd: list[str], csv: Path, rows: int, send, stdout, stderr,
+                       ignore_sigint: bool = False) -> tuple[subprocess.Popen, int]:
     """Start `cmd` in its own session, wait until `csv` has `rows` rows, then `send(proc)` (a signal
     to fosc or to its group) and wait for fosc to end; (the process, its exit code). fosc still
     running after 60 s is killed with its group; what else of the group outlives fosc is the
-    caller's to check."""
+    caller's to check. ignore_sigint: start fosc with SIGINT ignored, as a script's background
+    job (`fosc sweep ... &`) is, and as its solvers then are."""
     import signal
     import time
 
-    proc = subprocess.Popen(cmd, stdout=stdout, stderr=stderr, start_new_session=True)
+    ignore = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None
+    proc = subprocess.Popen(cmd, stdout=stdout, stderr=stderr, start_new_session=True, preexec_fn=ignore)
     try:
         deadline = time.monotonic() + 120
         while _rows(csv) < rows and proc.poll() is None and time.monotonic() < deadline:
@@ -404,6 +407,52 @@ def test_a_signal_to_fosc_sweep_alone_stops_its_running_solver(tmp_path, anf_tin
     assert not (st / "cases" / "flap_a0").exists()
 
 
+def _long_lfd_start_spec(tmp_path: Path) -> Path:
+    """The smoke spec with a steady start long enough to be interrupted (~400 iterations)."""
+    from fosc.spec import resolve_case_path
+
+    text = resolve_case_path("smoke").read_text()
+    spec = tmp_path / "smoke-lfd.toml"
+    spec.write_text(text.replace("steady_max_iter = 60\nsteady_tol = 1e-3",
+                                 "steady_max_iter = 400\nsteady_tol = 1e-12\nsteady_force_tol = 0.0"))
+    return spec
+
+
+def test_sigterm_to_an_auto_sweep_in_its_lfd_start_stops_it_without_the_time_domain_fallback(
+        tmp_path, anf_tiny_mesh, solver_available):
+    """`fosc sweep --method auto` started as a script's background job (SIGINT ignored, inherited
+    by its solvers), SIGTERM to fosc alone during the angle's LFD steady start: the solver stops,
+    the LFD case says interrupted, and no mode is started in the time domain, as auto does after
+    a failed start (found 2026-12-24 on the medium study: the start's solver ran on, since it
+    ignored the SIGINT it was sent; killed, its exit was taken for a failed start and pitch was
+    started in the time domain while fosc was terminating)."""
+    import signal
+    import time
+
+    from conftest import seed_study_mesh
+
+    st = tmp_path / "st"
+    seed_study_mesh(st, anf_tiny_mesh)
+    cmd = [fosc_exe(), "sweep", "--case", str(_long_lfd_start_spec(tmp_path)), "--modes", "pitch,plunge",
+           "--alphas", "0", "--method", "auto", "--jobs", "1", "--threads", "1", "--study", str(st)]
+    case_dir = st / "cases" / "lfd_a0"
+    with open(tmp_path / "err", "w") as err:
+        proc, rc = _signal_after_rows(cmd, case_dir / "history.csv", 20, lambda p: p.send_signal(signal.SIGTERM),
+                                      subprocess.DEVNULL, err, ignore_sigint=True)
+    time.sleep(0.5)
+    try:
+        with pytest.raises(ProcessLookupError):  # nothing of the sweep left running, the solver neither
+            os.killpg(proc.pid, 0)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = (tmp_path / "err").read_text()
+    assert rc == 143 and "terminated (SIGTERM)" in text and "Traceback" not in text, text
+    assert json.loads((case_dir / "case.json").read_text())["status"] == "interrupted"
+    assert "steady start failed" not in text and "time domain instead" not in text
+    assert not (st / "cases" / "pitch_a0").exists() and not (st / "cases" / "plunge_a0").exists()
+
+
 def test_interrupted_lfd_run_says_so_and_resumes(tmp_path, anf_tiny_mesh, solver_available):
     """`fosc run --method lfd` stopped by Ctrl-C in its steady start: exit 130, the LFD case says
     interrupted (not running), and the same command again resumes the steady start from its
@@ -415,10 +464,7 @@ def test_interrupted_lfd_run_says_so_and_resumes(tmp_path, anf_tiny_mesh, solver
     from fosc.history import read_history
     from fosc.spec import resolve_case_path
 
-    text = resolve_case_path("smoke").read_text()
-    spec = tmp_path / "smoke-lfd.toml"  # a steady start long enough to be interrupted (~400 iterations)
-    spec.write_text(text.replace("steady_max_iter = 60\nsteady_tol = 1e-3",
-                                 "steady_max_iter = 400\nsteady_tol = 1e-12\nsteady_force_tol = 0.0"))
+    spec = _long_lfd_start_spec(tmp_path)
     st = tmp_path / "st"
     seed_study_mesh(st, anf_tiny_mesh)
     cmd = [fosc_exe(), "run", "--case", str(spec), "--mode", "pitch", "--alpha", "0", "--method", "lfd",

@@ -10,7 +10,7 @@ import textwrap
 
 import pytest
 
-from fosc.lock import CaseLock, _proc_start, interrupt_solvers, signal_process
+from fosc.lock import CaseLock, _proc_start, interrupt_requested, interrupt_solvers, signal_process
 
 # Run in a fresh interpreter: this test session has meshed already, so a reset disposition
 # would show here whether or not this test's own meshing reset it.
@@ -86,8 +86,9 @@ def test_a_pid_whose_start_time_differs_from_the_record_is_not_signalled():
 
 def test_interrupting_the_held_cases_signals_only_their_running_solvers(tmp_path):
     """Ctrl-C of a Dask sweep (each worker calls interrupt_solvers): the live solver of a held
-    case gets SIGINT; a recorded solver pid now owned by another process (same pid, other start
-    time) is left alone."""
+    case gets SIGTERM (SIGINT may be ignored: a background job's children inherit that) and the
+    lock is marked interrupted; a recorded solver pid now owned by another process (same pid,
+    other start time) is left alone."""
     running, start = _sleeper()
     stranger, stranger_start = _sleeper()
     lock = CaseLock(tmp_path / "case")
@@ -96,8 +97,9 @@ def test_interrupting_the_held_cases_signals_only_their_running_solvers(tmp_path
         lock.add_child(running.pid)
         lock.children.append((stranger.pid, stranger_start - 1))  # an ended solver's reused pid
         assert interrupt_solvers() == 1
-        assert running.wait(timeout=10) == -signal.SIGINT
+        assert running.wait(timeout=10) == -signal.SIGTERM
         assert stranger.poll() is None
+        assert lock.interrupted.is_set() and interrupt_requested()
     finally:
         lock.release()
         for p in (running, stranger):
@@ -121,7 +123,8 @@ def test_a_solver_started_after_a_nested_case_lock_is_released_belongs_to_the_ou
             register_child(solver.pid)
             assert group.children == [(solver.pid, start)]
             assert interrupt_solvers() == 1
-            assert solver.wait(timeout=10) == -signal.SIGINT
+            assert solver.wait(timeout=10) == -signal.SIGTERM
+            assert interrupt_requested()  # the group's mark: its thread starts no further solver
         finally:
             solver.kill()
             solver.wait()
