@@ -4,8 +4,9 @@ command, the commit, the machine's load and the wall time.
 
 The study directory keeps every finished case, so an interrupted study resumes (the sweep skips
 what is done); the wall time reported is the sum of the cases' own run times (history attributes
-`started` .. `finished`, the LFD cases of one angle share one solver run) plus, separately, the
-wall time of each invocation of this script (runs.json in the study, copied beside the report).
+`started` .. `finished`, the LFD cases of one angle share one solver run, and an LFD attempt whose
+steady start sent the angle to the time domain counts once) plus, separately, the wall time of
+each invocation of this script (runs.json in the study, copied beside the report).
 """
 from __future__ import annotations
 
