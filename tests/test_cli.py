@@ -462,7 +462,6 @@ def test_interrupted_lfd_run_says_so_and_resumes(tmp_path, anf_tiny_mesh, solver
 
     from conftest import seed_study_mesh
     from fosc.history import read_history
-    from fosc.spec import resolve_case_path
 
     spec = _long_lfd_start_spec(tmp_path)
     st = tmp_path / "st"
