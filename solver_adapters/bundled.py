@@ -60,8 +60,8 @@ class BundledSettings(BaseModel):
     cfl_min: float = Field(5.0, gt=0, description="steady: CFL of the first iteration")
     cfl_max: float = Field(100.0, gt=0, description="steady: CFL at the end of the ramp")
     cfl_ramp_iters: int = Field(100, ge=0, description="steady: iterations of the geometric ramp cfl_min -> cfl_max")
-    cfl_floor: float = Field(0.5, gt=0, description="steady and dual time: lower bound of the local CFL, which halves where an update is damped")
-    cfl_growth: float = Field(1.1, ge=1, description="steady and dual time: regrowth factor of the local CFL per iteration")
+    cfl_floor: float = Field(0.5, gt=0, description="steady: lower bound of the local CFL, which halves where an update is damped")
+    cfl_growth: float = Field(1.1, ge=1, description="steady: regrowth factor of the local CFL per iteration")
     first_order_iters: int = Field(
         150, ge=0, description="steady: order 1 for at most this many iterations (0 = no first-order start)")
     first_order_drop: float = Field(
@@ -126,7 +126,7 @@ class BundledSettings(BaseModel):
         "iterations, steps at the cap 103 -> 2, derivatives within 0.04 %; docs/solver.md \"Inner iterations stop on "
         "the forces\")")
     inner_force_window: int = Field(3, ge=1, description="dual time: inner iterations of the force-settling window")
-    cfl_inner: float = Field(100.0, gt=0, description="dual time: pseudo-time CFL of the inner iterations (cut per cell where an update is damped)")
+    cfl_inner: float = Field(100.0, gt=0, description="dual time: pseudo-time CFL of the inner iterations")
     limiter_freeze_inner: int = Field(
         5, ge=-1, description="dual time: limiter recomputed in the first k inner iterations of a step, then frozen (0 = never frozen; -1 = the steady phase's limiter for the whole run, the operator LFD linearises)")
     extrapolate: Literal[0, 1] = Field(

@@ -28,10 +28,9 @@ class PseudoTimeUpdate {
   int steady(const double* U, const Frame& fr, int order, const std::vector<double>& cflc, double res0, double res,
               const double* rhs, double* dU);
   // dual-time inner iteration: a0 = BDF coefficient of U^{n+1}, dt the physical step; r0, r:
-  // first and current inner residual of the step; cflc the pseudo-time CFL per cell (cfl_inner,
-  // cut where updates were damped: see time_accurate_phase)
-  void inner(const double* U, const Frame& fr, int order, double dt, double a0, double r0, double r,
-             const std::vector<double>& cflc, const double* rhs, double* dU);
+  // first and current inner residual of the step
+  void inner(const double* U, const Frame& fr, int order, double dt, double a0, double r0, double r, const double* rhs,
+             double* dU);
   // a new physical step: the Newton solver re-assembles its first-order Jacobian
   void new_step();
   // steady_solver = newton: from now on steady() takes Newton-GMRES steps (linear_solver lusgs
@@ -88,12 +87,10 @@ inline bool start_loosened(const Config& c) {
   return c.unsteady && c.inner_transient_steps > 0 && c.start_force_tol > c.steady_force_tol && c.steady_force_tol > 0;
 }
 
-// The local pseudo-time CFL of a cell after an update: halved (not below cfl_floor) where the
-// update had to be damped to keep the state physical, else regrown by cfl_growth up to cap. One
-// rule for the steady start (cap: none, its ramp caps it) and the dual-time inner iterations (cap:
-// cfl_inner), so a cell the flow drives towards vacuum takes smaller pseudo-time steps in both.
-inline double local_cfl_after_update(bool damped, double cfl, const Config& c, double cap) {
-  return damped ? std::max(c.cfl_floor, 0.5 * cfl) : std::min(cap, cfl * c.cfl_growth);
+// The steady start's local CFL of a cell after an update: halved (not below cfl_floor) where the
+// update had to be damped to keep the state physical, else regrown by cfl_growth (the ramp caps it)
+inline double local_cfl_after_update(bool damped, double cfl, const Config& c) {
+  return damped ? std::max(c.cfl_floor, 0.5 * cfl) : cfl * c.cfl_growth;
 }
 
 // diverged: not finite or grown by 1e8 over the reference residual of the phase

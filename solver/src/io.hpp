@@ -37,7 +37,7 @@ struct Checkpoint {
   std::vector<double> Un, Unm1;
   int32_t frozen = 0;       // steady phase: limiter frozen (then Psi follows)
   std::vector<double> Psi;  // frozen limiter values (5 per cell)
-  std::vector<double> cflc; // local pseudo-time CFL per cell (steady start; time-accurate: the inner iterations')
+  std::vector<double> cflc; // steady phase: local CFL per cell
   int32_t second = 1;       // steady phase: second order started (first-order start done)
   std::vector<double> nut, nutm1;  // model = sa: nu_tilde (steady; unsteady: level n) and level n-1
   double sa_res0 = 0;              // model = sa, steady phase: the SA residual of the first iteration (0: none kept)

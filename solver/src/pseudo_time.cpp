@@ -85,15 +85,16 @@ int PseudoTimeUpdate::steady(const double* U, const Frame& fr, int order, const 
 }
 
 void PseudoTimeUpdate::inner(const double* U, const Frame& fr, int order, double dt, double a0, double r0, double r,
-                             const std::vector<double>& cflc, const double* rhs, double* dU) {
+                             const double* rhs, double* dU) {
   const int n = S.m.ncell;
   const Mesh& mesh = S.m;
   double* Dp = D.data();
   if (K) {
-    // Newton-GMRES: pseudo-time CFL = local CFL x r0/r (SER), at most gmres_cfl_max
+    // Newton-GMRES: pseudo-time CFL = cfl_inner x r0/r (SER), at most gmres_cfl_max
+    const double cf = K->ser_cfl(S.cfg.cfl_inner, r0, r);
 #pragma omp parallel for schedule(static)
     for (int c = 0; c < n; ++c) {
-      K->pt[c] = S.Dall[c] / K->ser_cfl(cflc[c], r0, r) + a0 * mesh.vol[c] / dt;
+      K->pt[c] = S.Dall[c] / cf + a0 * mesh.vol[c] / dt;
       Dp[c] = 0.5 * S.cfg.lusgs_omega * S.Dsum[c] + K->pt[c];
     }
     S.prepare_wall_diag(Dp, 0.5 * S.cfg.lusgs_omega);
@@ -103,7 +104,7 @@ void PseudoTimeUpdate::inner(const double* U, const Frame& fr, int order, double
 #pragma omp parallel for schedule(static)
   for (int c = 0; c < n; ++c) {
     double v = mesh.vol[c] / dt;
-    Dp[c] = 0.5 * S.cfg.lusgs_omega * S.Dsum[c] + S.Dall[c] / cflc[c] + a0 * v;
+    Dp[c] = 0.5 * S.cfg.lusgs_omega * S.Dsum[c] + S.Dall[c] / S.cfg.cfl_inner + a0 * v;
   }
   lusgs_solve(rhs, 0.5 * S.cfg.lusgs_omega, dU);
 }

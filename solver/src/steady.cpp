@@ -261,7 +261,7 @@ SteadyResult steady_phase(Solver& S, PseudoTimeUpdate& upd, const Frame& fr0, co
     }
 #pragma omp parallel for schedule(static)
     for (int c = 0; c < n; ++c)
-      cflc[c] = local_cfl_after_update(S.damp[c], cflc[c], cfg, HUGE_VAL);
+      cflc[c] = local_cfl_after_update(S.damp[c], cflc[c], cfg);
     if (ck_clock.due(it, cfg.steady_max_iter)) {
       write_checkpoint("checkpoint.bin", n, steady_checkpoint(S, it, res0, U, &cflc, second_started, res_sa0, &st));
       ck_clock.written();

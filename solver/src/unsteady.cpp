@@ -25,13 +25,10 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     if (has_prev) Unm1 = restart->Unm1;
     res_ref = restart->res_ref;
   }
-  // pseudo-time CFL per cell of the inner iterations: cfl_inner, cut in a cell whose update had
-  // to be damped and regrown, as in the steady start (local_cfl_after_update). Where no update
-  // is damped it stays cfl_inner, and the run is the same to the last bit as without the cut. ANF medium, pitch alpha 75: where the cross flow
-  // expands round the windward fin's square edge the damping acted in every inner iteration from
-  // step ~23, and at step 27 one full-CFL update sent the residual from 0.3 to 7e13
-  std::vector<double> cflc(n, cfg.cfl_inner);
-  if (restart && restart->cflc.size() == (size_t)n) cflc = restart->cflc;
+  // cell updates the positivity safeguard had to damp (solver.log). Their pseudo-time CFL is not
+  // cut here as the steady start cuts it: tried (2026-12-24), it changed the trajectory without
+  // making ANF medium pitch 75 pass step 27, and it made plunge 65 diverge at step 79, which
+  // passes without it from the same checkpoint (docs/solver.md)
   long damped_updates = 0;
   U = Un;
   std::vector<double> sa_pt(S.turbulent ? n : 0);
@@ -152,14 +149,8 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
         else ++ended_cap;
         break;
       }
-      upd.inner(U.data(), fr, cfg.order, dt, a0, r0, r, cflc, rhs.data(), dU.data());
-      if (S.update(U.data(), dU.data()) > 0 || damped_updates > 0) {
-#pragma omp parallel for schedule(static) reduction(+ : damped_updates)
-        for (int c = 0; c < n; ++c) {
-          if (S.damp[c]) ++damped_updates;
-          cflc[c] = local_cfl_after_update(S.damp[c], cflc[c], cfg, cfg.cfl_inner);
-        }
-      }
+      upd.inner(U.data(), fr, cfg.order, dt, a0, r0, r, rhs.data(), dU.data());
+      damped_updates += S.update(U.data(), dU.data());
       if (S.turbulent) {
 #pragma omp parallel for schedule(static)
         for (int c = 0; c < n; ++c) sa_pt[c] = S.Dall[c] / cfg.cfl_inner;
@@ -179,7 +170,6 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     has_prev = true;
     if (ck_clock.due(step, cfg.n_steps)) {
       Checkpoint ck = unsteady_checkpoint(step, res_ref, Un, Unm1);
-      ck.cflc = cflc;
       if (S.turbulent) {
         ck.nut = S.nut_n;
         ck.nutm1 = S.nut_nm1;
@@ -198,7 +188,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     std::printf("inner iterations: median %d; %d steps ended on the residual (inner_tol), %d on the forces "
                 "(inner_force_tol), %d at inner_max_iter\n",
                 inner_counts[nst / 2], ended_res, ended_forces, ended_cap);
-    std::printf("inner iterations: %ld damped cell updates (their pseudo-time CFL cut)\n", damped_updates);
+    std::printf("inner iterations: %ld damped cell updates\n", damped_updates);
   }
   Krylov* K = upd.krylov();
   if (K && nst > 0)
