@@ -226,6 +226,7 @@ class CaseLock:
             self._thread.join()
         with self._mutex:
             self._held = False
+            self.interrupted.clear()  # a new acquire of this object starts unmarked
             if getattr(_current, "lock", None) is self:
                 _current.lock = self._outer
             with _held_guard:
@@ -415,7 +416,8 @@ def interrupt_requested() -> bool:
     for a failed steady start and fall back to the time domain) and no new solver starts."""
     lock = getattr(_current, "lock", None)
     while lock is not None:
-        if lock.interrupted.is_set():
+        # only a lock still held: a released one left in the chain says nothing about this work
+        if lock._held and lock.interrupted.is_set():
             return True
         lock = lock._outer
     return False

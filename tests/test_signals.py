@@ -145,3 +145,21 @@ def test_solver_log_holds_each_line_as_soon_as_the_solver_prints_it(tmp_path):
     rc = stream_subprocess([sys.executable, "-c", code], tmp_path, log,
                            lambda line: seen.append((line, line in log.read_text())))
     assert rc == 0 and [s for _, s in seen] == [True, True, True]
+
+
+def test_an_interruption_ends_with_the_lock_it_marked(tmp_path):
+    """interrupt_solvers marks the held locks; once a marked lock is released, neither it (if
+    taken again) nor a stale reference to it in this thread stops later work: found when a CI run's
+    timed-out test left such a mark in the test process and the next solver start raised
+    KeyboardInterrupt."""
+    lock = CaseLock(tmp_path / "case")
+    assert lock.acquire(wait=0)
+    interrupt_solvers()
+    assert interrupt_requested()
+    lock.release()
+    assert not interrupt_requested() and not lock.interrupted.is_set()
+    assert lock.acquire(wait=0)
+    try:
+        assert not interrupt_requested()
+    finally:
+        lock.release()
