@@ -55,7 +55,7 @@ def _case_seconds(results: Path) -> tuple[float, float, list[list[str]], Counter
     """Sum of the run times of the cases (an LFD angle counted once), of which the LFD attempts
     that gave no base state (auto then ran the time domain; counted once per angle), one row per
     case and the fosc commits the cases were computed at (with their counts)."""
-    total, attempts, seen_lfd, rows, commits = 0.0, 0.0, set(), [], Counter()
+    total, attempts, seen_lfd, seen_attempts, rows, commits = 0.0, 0.0, set(), set(), [], Counter()
     for p in sorted(results.glob("*_a*.h5")):
         try:
             h = read_history(p)
@@ -72,10 +72,10 @@ def _case_seconds(results: Path) -> tuple[float, float, list[list[str]], Counter
         tried = _lfd_attempt(results, a)
         if tried is not None:
             note += f" (LFD attempt {tried[1]:.0f} s)"
-            if ("attempt", tried[0]) not in seen_lfd:
+            if tried[0] not in seen_attempts:
                 total += tried[1]
                 attempts += tried[1]
-                seen_lfd.add(("attempt", tried[0]))
+                seen_attempts.add(tried[0])
         rows.append([h.name, str(a.get("method", "")), str(a.get("steady_status", "")), f"{secs:.0f}", note])
     return total, attempts, rows, commits
 

@@ -172,8 +172,7 @@ def _has_rows(data: pd.DataFrame | None) -> bool:
 def run_case(spec: CaseSpec, mode: str, alpha0_deg: float, study_dir: Path | str,
              solver_name: str | None = None, progress: Progress | None = None, *, force: bool = False,
              threads: int | None = None, mesh=None, log: Callable[[str], None] | None = None,
-             lock_wait: float | None = None, method_note: str = "",
-             method_attrs: Mapping[str, object] | None = None) -> CaseOutcome:
+             lock_wait: float | None = None, method_attrs: Mapping[str, object] | None = None) -> CaseOutcome:
     """One case end to end. Raises FoscError on bad input (nothing written) and SolverError on a
     failed run (partial history written with complete = False, case directory kept).
     This is the time domain; spec.motion.method lfd / auto: fosc.lfd_case.run_lfd_cases.
@@ -197,7 +196,7 @@ def run_case(spec: CaseSpec, mode: str, alpha0_deg: float, study_dir: Path | str
         if not force and completed_history(hist_path, spec.flow.model):  # finished by the process we waited for
             return CaseOutcome(name, mode, spec.motion.alpha_deg, "skipped", hist_path, "complete history exists")
         return _run_locked(spec, study, name, hist_path, adapter, mesh, lock, progress, force, threads,
-                           log, method_note, method_attrs)
+                           log, method_attrs)
     finally:
         lock.release()
 
@@ -217,7 +216,7 @@ def take_case_lock(case_dir: Path, name: str, log: Callable[[str], None] | None 
 
 def _run_locked(spec: CaseSpec, study: Study, name: str, hist_path: Path, adapter: SolverAdapter, mesh, lock,
                 progress: Progress | None, force: bool, threads: int | None,
-                log: Callable[[str], None] | None = None, method_note: str = "",
+                log: Callable[[str], None] | None = None,
                 method_attrs: Mapping[str, object] | None = None) -> CaseOutcome:
     from fosc.history import now_iso, write_history
 
@@ -236,9 +235,7 @@ def _run_locked(spec: CaseSpec, study: Study, name: str, hist_path: Path, adapte
         merged = merge_history(job, data)
         attrs = {**solver_history_attributes(spec, job, solver_version, started, finished), **(solver_attrs or {})}
         attrs["method"] = "time_domain"
-        if method_note:
-            attrs["method_note"] = method_note
-        attrs.update(method_attrs or {})
+        attrs.update(method_attrs or {})  # why the time domain (auto's fallback: method_note, the LFD attempt)
         write_history(hist_path, merged, attrs, complete=complete, status=status)
         return merged
 

@@ -175,7 +175,7 @@ def _time_domain_instead(spec: CaseSpec, mode: str, alpha: float, steady_status:
     td = apply_overrides(spec, method="time_domain")
     try:
         out = run_case(td, mode, alpha, study.root, progress=progress, force=force, threads=threads, mesh=mesh,
-                       log=log, method_note=note, method_attrs=attempt)
+                       log=log, method_attrs={"method_note": note, **(attempt or {})})
     except FoscError as exc:  # this mode failed; the angle's other modes (and the LFD records) are kept
         return CaseOutcome(name, mode, alpha, "failed", study.history_path(name), f"{note}; {exc.message}", exc)
     out.message = f"{note}; {out.message}"
