@@ -262,6 +262,21 @@ def _signal_after_rows(cmd: list[str], csv: Path, rows: int, send, stdout, stder
     return proc, rc
 
 
+def _assert_nothing_left_running(proc: subprocess.Popen) -> None:
+    """Half a second after fosc (started in its own session) ended, nothing of its process group
+    is left: no worker, no solver. Whatever is left is killed, so that a failure leaks nothing."""
+    import signal
+    import time
+
+    time.sleep(0.5)
+    try:
+        with pytest.raises(ProcessLookupError):
+            os.killpg(proc.pid, 0)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
 def _slow_smoke_spec(tmp_path: Path) -> str:
     """The smoke spec with every time step held to 30 inner iterations: a step takes ~0.1 s instead
     of ~0.01 s, so a signal sent a few steps in surely lands before the run ends."""
@@ -378,7 +393,6 @@ def test_a_signal_to_fosc_sweep_alone_stops_its_running_solver(tmp_path, anf_tin
     fosc ends at once with the case's partial history kept, instead of waiting at exit for the
     solver to finish its case (found 2026-12-24: `kill` of a medium LFD sweep left it running)."""
     import signal
-    import time
 
     from conftest import seed_study_mesh
     from fosc.history import read_history
@@ -391,13 +405,7 @@ def test_a_signal_to_fosc_sweep_alone_stops_its_running_solver(tmp_path, anf_tin
     with open(tmp_path / "err", "w") as err:
         # to fosc alone: it must stop its solver itself
         proc, rc = _signal_after_rows(cmd, csv, 6, lambda p: p.send_signal(getattr(signal, sig)), subprocess.DEVNULL, err)
-    time.sleep(0.5)
-    try:
-        with pytest.raises(ProcessLookupError):  # nothing of the sweep left running, the solver neither
-            os.killpg(proc.pid, 0)
-    finally:
-        with contextlib.suppress(ProcessLookupError):  # a solver left behind: do not leak it
-            os.killpg(proc.pid, signal.SIGKILL)
+    _assert_nothing_left_running(proc)
     text = (tmp_path / "err").read_text()
     assert rc == (143 if sig == "SIGTERM" else 130), text
     assert ("terminated (SIGTERM)" if sig == "SIGTERM" else "error: interrupted") in text
@@ -427,7 +435,6 @@ def test_sigterm_to_an_auto_sweep_in_its_lfd_start_stops_it_without_the_time_dom
     ignored the SIGINT it was sent; killed, its exit was taken for a failed start and pitch was
     started in the time domain while fosc was terminating)."""
     import signal
-    import time
 
     from conftest import seed_study_mesh
 
@@ -439,13 +446,7 @@ def test_sigterm_to_an_auto_sweep_in_its_lfd_start_stops_it_without_the_time_dom
     with open(tmp_path / "err", "w") as err:
         proc, rc = _signal_after_rows(cmd, case_dir / "history.csv", 20, lambda p: p.send_signal(signal.SIGTERM),
                                       subprocess.DEVNULL, err, ignore_sigint=True)
-    time.sleep(0.5)
-    try:
-        with pytest.raises(ProcessLookupError):  # nothing of the sweep left running, the solver neither
-            os.killpg(proc.pid, 0)
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
+    _assert_nothing_left_running(proc)
     text = (tmp_path / "err").read_text()
     assert rc == 143 and "terminated (SIGTERM)" in text and "Traceback" not in text, text
     assert json.loads((case_dir / "case.json").read_text())["status"] == "interrupted"
