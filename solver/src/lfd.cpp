@@ -219,6 +219,9 @@ int run_lfd(Solver& S, const std::vector<double>& U0, const std::string& steady_
   // operator (up to the symbol), so its slow components are those of the next solve too
   // (ANF medium alpha 0, lfd_tol 1e-4: plunge 187 GMRES iterations after the pitch, 209 alone)
   gm.set_recycle(true);
+  // "solved" must mean the true residual: the recurrence agrees with it to 3 digits with the
+  // default preconditioner, but not in general (5x apart with a coarse-grid correction, docs/lfd.md)
+  gm.set_verify(true);
   std::vector<double> b(N), x(N), r(N), Rp(n5), Up(n5);
   for (size_t im = 0; im < modes.size(); ++im) {
     const LfdMode& md = modes[im];
@@ -305,10 +308,9 @@ int run_lfd(Solver& S, const std::vector<double>& U0, const std::string& steady_
       ch[part][2] = (cc[0].c[4] - cc[1].c[4]) * 0.5 / s;
     }
     L.base();
-    // solved: GMRES reached lfd_tol. The true residual equals the recurrence's to 3 digits at
-    // every restart on the ANF coarse; the finite-difference J v is good to ~1e-6 of |b| there
-    // (FOSC_LFD_CHECK, docs/lfd.md), so lfd_tol 1e-5 is reachable; the true one is reported.
-    const bool solved = rel <= cfg.lfd_tol;
+    // solved: the true residual reached lfd_tol (the verified GMRES stops on it; the
+    // finite-difference J v is good to ~1e-6 of |b| on the ANF coarse, FOSC_LFD_CHECK, docs/lfd.md)
+    const bool solved = rel <= cfg.lfd_tol && lin_res <= cfg.lfd_tol;
     const double el = now() - tm;
     std::printf("lfd %s: %d GMRES iterations, %ld residual evaluations, linear residual %.3e, %.2f s, "
                 "Cm_hat %.8g %+.8gi\n", md.name.c_str(), its, L.n_res - res0, lin_res, el, ch[0][2], ch[1][2]);

@@ -365,3 +365,50 @@ static void test_gmres_recycled() {
   }
 }
 FOSC_TEST(recycled_gmres_solves_the_next_right_hand_side) { test_gmres_recycled(); }
+
+// Non-flexible GMRES forms x = M^{-1} (V y) at each restart: with an M that is not fixed the
+// Givens recurrence then reports a residual that x does not have. Verified, the solve goes on
+// until the true residual meets the tolerance (the LFD's case of a nearly linear J v).
+static void test_gmres_verified_stops_on_the_true_residual() {
+  const int n = 60;
+  auto matvec = [&](const double* x, double* y) {
+    for (int i = 0; i < n; ++i) {
+      double s = 3.0 * x[i];
+      if (i > 0) s += -1.2 * x[i - 1];
+      if (i + 1 < n) s += 0.4 * x[i + 1];
+      y[i] = s;
+    }
+  };
+  std::vector<double> b(n);
+  for (int i = 0; i < n; ++i) b[i] = std::cos(0.3 * i);
+  auto dot = [&](const double* a, const double* c) { return plain_dot(a, c, n); };
+  auto true_rel = [&](const std::vector<double>& x) {
+    std::vector<double> Ax(n);
+    matvec(x.data(), Ax.data());
+    double rr = 0;
+    for (int i = 0; i < n; ++i) rr += (b[i] - Ax[i]) * (b[i] - Ax[i]);
+    return std::sqrt(rr / dot(b.data(), b.data()));
+  };
+  const double tol = 1e-8;
+  double rel[2], truth[2];
+  for (int verify = 0; verify < 2; ++verify) {
+    int calls = 0;
+    auto varprec = [&](const double* v, double* z) {
+      ++calls;
+      const double w = 1.0 / (3.0 + 0.3 * (calls % 2));
+      for (int i = 0; i < n; ++i) z[i] = w * v[i];
+    };
+    FGMRES gm;
+    gm.resize(n, 40, false);
+    gm.set_verify(verify == 1);
+    std::vector<double> x(n, 0.0);
+    GmresResult r = gm.solve(matvec, varprec, dot, b.data(), x.data(), tol, 400);
+    rel[verify] = r.rel_residual;
+    truth[verify] = true_rel(x);
+  }
+  // unverified: the recurrence says converged, x is not
+  FOSC_CHECKF(rel[0] <= tol && truth[0] > 10 * tol, "unverified: recurrence %.3e, true %.3e", rel[0], truth[0]);
+  FOSC_CHECKF(rel[1] <= tol && truth[1] <= tol && std::fabs(rel[1] - truth[1]) <= 1e-3 * truth[1] + 1e-15,
+              "verified: reported %.3e, true %.3e", rel[1], truth[1]);
+}
+FOSC_TEST(verified_gmres_stops_only_on_the_true_residual) { test_gmres_verified_stops_on_the_true_residual(); }

@@ -10,6 +10,11 @@
 // the first cycle the last k of the m directions of a cycle are the corrections of the k cycles
 // before (normalised) instead of M^{-1} v_j; restarted GMRES loses the slow components at each
 // restart and stalls, the kept corrections carry them over (measured on the LFD, docs/lfd.md).
+// Verified (set_verify(true)): the solve ends on the tolerance only once the true residual
+// b - A x meets it, not the Givens recurrence alone: where A is only nearly linear (a
+// finite-difference J v) or M only nearly fixed, the two part (the LFD with a coarse-grid
+// correction in its preconditioner: recurrence 1e-4, true residual 5e-4, docs/lfd.md), and the
+// solve then goes on from x. Costs one operator application per solve where they agree.
 // The operator, the preconditioner and the inner product are the caller's (the fosc
 // Newton-Krylov solver uses finite-difference J v, block ILU(0) and a scaled, block-summed
 // inner product); vector updates are element-wise, so a deterministic inner product makes the
@@ -24,7 +29,8 @@ namespace fosc::linalg {
 
 struct GmresResult {
   int iterations = 0;     // operator applications inside the Arnoldi loops
-  double rel_residual = 0;  // |b - A x| / |b| (as tracked by the Givens rotations)
+  double rel_residual = 0;  // |b - A x| / |b|: the true one if verified and stopped on the
+                            // tolerance, else as tracked by the Givens rotations
 };
 
 class FGMRES {
@@ -50,6 +56,8 @@ class FGMRES {
 
   // recycle: the next solve starts with the kept corrections of this one (same operator, other b)
   void set_recycle(bool on) { recycle_ = on; }
+  // verify: stop on the tolerance only when the true residual meets it
+  void set_verify(bool on) { verify_ = on; }
 
   // matvec(const double* x, double* y): y = A x; precond(const double* v, double* z): z = M^{-1} v;
   // dot(const double* a, const double* b) -> double. x: initial guess in, solution out.
@@ -185,7 +193,7 @@ class FGMRES {
         }
       }
       x_zero = false;
-      if (res <= target || it >= max_iter) break;
+      if (it >= max_iter || (res <= target && !verify_)) break;
     }
     out.iterations = it;
     out.rel_residual = res / bnorm;
@@ -205,7 +213,7 @@ class FGMRES {
     for (long i = 0; i < N; ++i) y[i] = (alpha != 0.0 ? alpha * a[i] : 0.0) + beta * y[i];
   }
 
-  bool recycle_ = false;
+  bool recycle_ = false, verify_ = false;
   int n_aug_ = 0, newest_ = -1;
   size_t n_ = 0;
   int m_ = 1, k_ = 0;
