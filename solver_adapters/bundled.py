@@ -127,6 +127,12 @@ class BundledSettings(BaseModel):
         "the forces\")")
     inner_force_window: int = Field(3, ge=1, description="dual time: inner iterations of the force-settling window")
     cfl_inner: float = Field(100.0, gt=0, description="dual time: pseudo-time CFL of the inner iterations")
+    inner_max_change: float = Field(
+        0.5, ge=0, description="dual time: each inner update cut per cell to this relative change of density and "
+        "pressure (0 = off). Acts only where an update would more than halve them: ANF medium pitch 75, where the "
+        "cross flow expands round a square fin edge to near vacuum, diverged at step 27 without it and runs "
+        "through with it; ANF coarse pitch alpha 0: never acts (identical history), docs/solver.md \"Cap the "
+        "inner updates\"")
     limiter_freeze_inner: int = Field(
         5, ge=-1, description="dual time: limiter recomputed in the first k inner iterations of a step, then frozen (0 = never frozen; -1 = the steady phase's limiter for the whole run, the operator LFD linearises)")
     extrapolate: Literal[0, 1] = Field(

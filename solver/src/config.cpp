@@ -136,6 +136,7 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"inner_force_tol", real(&Config::inner_force_tol)},
       {"inner_force_window", integer(&Config::inner_force_window)},
       {"cfl_inner", real(&Config::cfl_inner)},
+      {"inner_max_change", real(&Config::inner_max_change)},
       {"limiter_freeze_inner", integer(&Config::limiter_freeze_inner)},
       {"extrapolate", integer(&Config::extrapolate)},
       {"entropy_floor", real(&Config::entropy_floor)},
@@ -253,6 +254,7 @@ void check_config(const Config& c) {
     throw FoscError(2, "config key 'inner_force_tol' must be in [0, 1) (0 = residual criterion only)");
   if (c.inner_force_window < 1) throw FoscError(2, "config key 'inner_force_window' must be >= 1");
   if (!(c.cfl_inner > 0)) throw FoscError(2, "config key 'cfl_inner' must be > 0");
+  if (!(c.inner_max_change >= 0)) throw FoscError(2, "config key 'inner_max_change' must be >= 0");
   if (c.restart != 0 && c.restart != 1) throw FoscError(2, "config key 'restart' must be 0 or 1");
   if (c.checkpoint_every < 1) throw FoscError(2, "config key 'checkpoint_every' must be >= 1");
   if (!(c.checkpoint_seconds >= 0)) throw FoscError(2, "config key 'checkpoint_seconds' must be >= 0");

@@ -74,6 +74,7 @@ struct Config {
   // dual time
   int inner_max_iter;
   double inner_tol, cfl_inner;
+  double inner_max_change;         // inner iterations: update cut per cell to this relative change of rho and p (0 = off)
   double inner_tol_transient;      // inner_tol of the first inner_transient_steps steps (0 = inner_tol)
   int inner_transient_steps;       // ... the steps of the transient cycles the fit drops
   double inner_force_tol;          // a step also ends once CN, Cm settled: spread <= tol * max(|CA|,|CN|,|Cm|) (0 = off)

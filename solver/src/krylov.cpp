@@ -211,26 +211,4 @@ int Krylov::solve(const double* U, const Frame& fr, int order, const double* rhs
   return res.iterations;
 }
 
-void Krylov::under_relax(const double* U, double* dU) {
-  const int n = m.ncell;
-  const double gm1 = S.g - 1.0, mc = S.cfg.newton_max_change;
-  double* rl = relax.data();
-#pragma omp parallel for schedule(static)
-  for (int c = 0; c < n; ++c) {
-    const double* u = U + 5 * c;
-    double* du = dU + 5 * c;
-    double a = 1.0;
-    if (mc > 0) {
-      const double ir = 1.0 / u[0];
-      const double vx = u[1] * ir, vy = u[2] * ir, vz = u[3] * ir, k = 0.5 * (vx * vx + vy * vy + vz * vz);
-      const double p = gm1 * (u[4] - k * u[0]);
-      const double dp = gm1 * (du[4] - vx * du[1] - vy * du[2] - vz * du[3] + k * du[0]);  // linearised
-      const double fr = std::fabs(du[0]) / u[0], fp = std::fabs(dp) / p;
-      const double f = std::max(fr, fp);
-      if (f > mc) a = mc / f;
-    }
-    rl[c] = a;
-    if (a < 1.0)
-      for (int q = 0; q < 5; ++q) du[q] *= a;
-  }
-}
+void Krylov::under_relax(const double* U, double* dU) { S.cap_change(U, dU, S.cfg.newton_max_change, relax.data()); }

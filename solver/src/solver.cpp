@@ -167,6 +167,32 @@ int Solver::update(double* U, const double* dU) {
   return damped;
 }
 
+long Solver::cap_change(const double* U, double* dU, double c, double* factor) const {
+  const int n = m.ncell;
+  const double gm1 = g - 1.0;
+  long cut = 0;
+#pragma omp parallel for schedule(static) reduction(+ : cut)
+  for (int i = 0; i < n; ++i) {
+    const double* u = U + 5 * i;
+    double* du = dU + 5 * i;
+    double a = 1.0;
+    if (c > 0) {
+      const double ir = 1.0 / u[0];
+      const double vx = u[1] * ir, vy = u[2] * ir, vz = u[3] * ir, k = 0.5 * (vx * vx + vy * vy + vz * vz);
+      const double p = gm1 * (u[4] - k * u[0]);
+      const double dp = gm1 * (du[4] - vx * du[1] - vy * du[2] - vz * du[3] + k * du[0]);  // linearised
+      const double f = std::max(std::fabs(du[0]) * ir, std::fabs(dp) / p);
+      if (f > c) a = c / f;
+    }
+    if (factor) factor[i] = a;
+    if (a < 1.0) {
+      for (int q = 0; q < 5; ++q) du[q] *= a;
+      ++cut;
+    }
+  }
+  return cut;
+}
+
 double Solver::norm_rho(const double* R) const {
   const int n = m.ncell;
   const int nb = (n + NB - 1) / NB;

@@ -46,6 +46,9 @@ class Solver {
   void prepare_wall_diag(const double* D, double fac);  // call before lusgs
   // U += dU with positivity safeguard; returns number of cells where the update was damped
   int update(double* U, const double* dU);
+  // per cell dU *= min(1, c rho/|drho|, c p/|dp|) (dp linearised; after SU2's under-relaxation);
+  // factor[c] (if given) the factor applied. Returns the number of cells cut. c <= 0: nothing.
+  long cap_change(const double* U, double* dU, double c, double* factor = nullptr) const;
   double norm_rho(const double* R) const;  // sqrt(mean R_rho^2) / mean V (the one convergence norm)
   Coeffs forces() const;                    // from the last residual evaluation
   void set_uniform(double* U) const;

@@ -30,6 +30,10 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
   // making ANF medium pitch 75 pass step 27, and it made plunge 65 diverge at step 79, which
   // passes without it from the same checkpoint (docs/solver.md)
   long damped_updates = 0;
+  // cell updates capped to inner_max_change of rho and p: where the cross flow expands round a
+  // square fin edge to near vacuum (ANF medium pitch 75), uncapped LU-SGS updates took the density
+  // down by up to 50x per inner iteration, and the step diverged (docs/solver.md)
+  long capped_updates = 0;
   U = Un;
   std::vector<double> sa_pt(S.turbulent ? n : 0);
   if (S.turbulent) {
@@ -150,6 +154,7 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
         break;
       }
       upd.inner(U.data(), fr, cfg.order, dt, a0, r0, r, rhs.data(), dU.data());
+      capped_updates += S.cap_change(U.data(), dU.data(), cfg.inner_max_change);
       damped_updates += S.update(U.data(), dU.data());
       if (S.turbulent) {
 #pragma omp parallel for schedule(static)
@@ -188,7 +193,8 @@ void time_accurate_phase(Solver& S, PseudoTimeUpdate& upd, const MotionTable& mt
     std::printf("inner iterations: median %d; %d steps ended on the residual (inner_tol), %d on the forces "
                 "(inner_force_tol), %d at inner_max_iter\n",
                 inner_counts[nst / 2], ended_res, ended_forces, ended_cap);
-    std::printf("inner iterations: %ld damped cell updates\n", damped_updates);
+    std::printf("inner iterations: %ld damped cell updates, %ld capped to inner_max_change\n", damped_updates,
+                capped_updates);
   }
   Krylov* K = upd.krylov();
   if (K && nst > 0)
