@@ -131,8 +131,8 @@ class BundledSettings(BaseModel):
         0.5, ge=0, description="dual time: each inner update cut per cell to this relative change of density and "
         "pressure (0 = off). Acts only where an update would more than halve them: ANF medium pitch 75, where the "
         "cross flow expands round a square fin edge to near vacuum, diverged at step 27 without it and runs "
-        "through with it; ANF coarse pitch alpha 0: never acts (identical history), docs/solver.md \"Cap the "
-        "inner updates\"")
+        "through with it; ANF coarse pitch alpha 0: never acts (identical history); ANF medium pitch alpha 0: "
+        "4 % more inner iterations, Cm_alpha -0.09 %, docs/solver.md \"Cap the inner updates\"")
     limiter_freeze_inner: int = Field(
         5, ge=-1, description="dual time: limiter recomputed in the first k inner iterations of a step, then frozen (0 = never frozen; -1 = the steady phase's limiter for the whole run, the operator LFD linearises)")
     extrapolate: Literal[0, 1] = Field(
