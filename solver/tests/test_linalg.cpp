@@ -230,18 +230,21 @@ static double plain_dot(const double* a, const double* b, int n) {
   return s;
 }
 
+// y = (tridiag(-1.2, 3, 0.4) + corner e_1 e_n^T) x: non-symmetric, non-normal
+static void tridiag_matvec(int n, double corner, const double* x, double* y) {
+  for (int i = 0; i < n; ++i) {
+    double s = 3.0 * x[i];
+    if (i > 0) s += -1.2 * x[i - 1];
+    if (i + 1 < n) s += 0.4 * x[i + 1];
+    if (i == 0) s += corner * x[n - 1];
+    y[i] = s;
+  }
+}
+
 static void test_gmres_known_system() {
-  // non-symmetric, non-normal: A = tridiag(-1.2, 3, 0.4) + 0.5 e_1 e_n^T (n = 60), x* known
+  // A = tridiag(-1.2, 3, 0.4) + 0.5 e_1 e_n^T (n = 60), x* known
   const int n = 60;
-  auto matvec = [&](const double* x, double* y) {
-    for (int i = 0; i < n; ++i) {
-      double s = 3.0 * x[i];
-      if (i > 0) s += -1.2 * x[i - 1];
-      if (i + 1 < n) s += 0.4 * x[i + 1];
-      if (i == 0) s += 0.5 * x[n - 1];
-      y[i] = s;
-    }
-  };
+  auto matvec = [&](const double* x, double* y) { tridiag_matvec(n, 0.5, x, y); };
   std::vector<double> xs(n), b(n), x(n, 0.0);
   for (int i = 0; i < n; ++i) xs[i] = std::sin(0.2 * i) + 0.1 * i;
   matvec(xs.data(), b.data());
@@ -371,14 +374,7 @@ FOSC_TEST(recycled_gmres_solves_the_next_right_hand_side) { test_gmres_recycled(
 // until the true residual meets the tolerance (the LFD's case of a nearly linear J v).
 static void test_gmres_verified_stops_on_the_true_residual() {
   const int n = 60;
-  auto matvec = [&](const double* x, double* y) {
-    for (int i = 0; i < n; ++i) {
-      double s = 3.0 * x[i];
-      if (i > 0) s += -1.2 * x[i - 1];
-      if (i + 1 < n) s += 0.4 * x[i + 1];
-      y[i] = s;
-    }
-  };
+  auto matvec = [&](const double* x, double* y) { tridiag_matvec(n, 0.0, x, y); };
   std::vector<double> b(n);
   for (int i = 0; i < n; ++i) b[i] = std::cos(0.3 * i);
   auto dot = [&](const double* a, const double* c) { return plain_dot(a, c, n); };
