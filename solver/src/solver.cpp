@@ -181,7 +181,7 @@ long Solver::cap_change(const double* U, double* dU, double c, double* factor) c
       const double vx = u[1] * ir, vy = u[2] * ir, vz = u[3] * ir, k = 0.5 * (vx * vx + vy * vy + vz * vz);
       const double p = gm1 * (u[4] - k * u[0]);
       const double dp = gm1 * (du[4] - vx * du[1] - vy * du[2] - vz * du[3] + k * du[0]);  // linearised
-      const double f = std::max(std::fabs(du[0]) * ir, std::fabs(dp) / p);
+      const double f = std::max(std::fabs(du[0]) / u[0], std::fabs(dp) / p);
       if (f > c) a = c / f;
     }
     if (factor) factor[i] = a;
