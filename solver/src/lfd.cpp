@@ -263,11 +263,8 @@ int run_lfd(Solver& S, const std::vector<double>& U0, const std::string& steady_
           }
         });
     const int its = gr.iterations;
-    const double rel = gr.rel_residual;
-    // true linear residual |A x + b| / |b| (not the GMRES recurrence)
-    L.matvec(x.data(), r.data());
-    for (int i = 0; i < N; ++i) r[i] -= b[i];
-    const double lin_res = std::sqrt(dot(r.data(), r.data()) / dot(b.data(), b.data()));
+    // the true linear residual |A x - b| / |b| (not the recurrence): the verified GMRES ends on it
+    const double lin_res = gr.rel_residual;
     if (std::getenv("FOSC_LFD_CHECK")) {
       // the finite-difference J v at the solution: the true residual with other steps (a smooth
       // operator changes only by the truncation ~ step and the round-off ~ 1e-16 / step), and
@@ -310,7 +307,7 @@ int run_lfd(Solver& S, const std::vector<double>& U0, const std::string& steady_
     L.base();
     // solved: the true residual reached lfd_tol (the verified GMRES stops on it; the
     // finite-difference J v is good to ~1e-6 of |b| on the ANF coarse, FOSC_LFD_CHECK, docs/lfd.md)
-    const bool solved = rel <= cfg.lfd_tol && lin_res <= cfg.lfd_tol;
+    const bool solved = lin_res <= cfg.lfd_tol;
     const double el = now() - tm;
     std::printf("lfd %s: %d GMRES iterations, %ld residual evaluations, linear residual %.3e, %.2f s, "
                 "Cm_hat %.8g %+.8gi\n", md.name.c_str(), its, L.n_res - res0, lin_res, el, ch[0][2], ch[1][2]);

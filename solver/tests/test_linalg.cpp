@@ -406,5 +406,22 @@ static void test_gmres_verified_stops_on_the_true_residual() {
   FOSC_CHECKF(rel[0] <= tol && truth[0] > 10 * tol, "unverified: recurrence %.3e, true %.3e", rel[0], truth[0]);
   FOSC_CHECKF(rel[1] <= tol && truth[1] <= tol && std::fabs(rel[1] - truth[1]) <= 1e-3 * truth[1] + 1e-15,
               "verified: reported %.3e, true %.3e", rel[1], truth[1]);
+  // stopped by max_iter, a verified solve reports the true residual too
+  {
+    int calls = 0;
+    auto varprec = [&](const double* v, double* z) {
+      ++calls;
+      const double w = 1.0 / (3.0 + 0.3 * (calls % 2));
+      for (int i = 0; i < n; ++i) z[i] = w * v[i];
+    };
+    FGMRES gm;
+    gm.resize(n, 40, false);
+    gm.set_verify(true);
+    std::vector<double> x(n, 0.0);
+    GmresResult r = gm.solve(matvec, varprec, dot, b.data(), x.data(), 1e-14, 6);
+    const double t = true_rel(x);
+    FOSC_CHECKF(r.iterations == 6 && std::fabs(r.rel_residual - t) <= 1e-12 * t,
+                "verified, max_iter 6: %d iterations, reported %.6e, true %.6e", r.iterations, r.rel_residual, t);
+  }
 }
 FOSC_TEST(verified_gmres_stops_only_on_the_true_residual) { test_gmres_verified_stops_on_the_true_residual(); }

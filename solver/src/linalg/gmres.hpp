@@ -14,7 +14,8 @@
 // b - A x meets it, not the Givens recurrence alone: where A is only nearly linear (a
 // finite-difference J v) or M only nearly fixed, the two part (the LFD with a coarse-grid
 // correction in its preconditioner: recurrence 1e-4, true residual 5e-4, docs/lfd.md), and the
-// solve then goes on from x. Costs one operator application per solve where they agree.
+// solve then goes on from x. The solve then always ends on a true residual (also at max_iter),
+// which is what rel_residual reports: one operator application per solve more than unverified.
 // The operator, the preconditioner and the inner product are the caller's (the fosc
 // Newton-Krylov solver uses finite-difference J v, block ILU(0) and a scaled, block-summed
 // inner product); vector updates are element-wise, so a deterministic inner product makes the
@@ -29,8 +30,8 @@ namespace fosc::linalg {
 
 struct GmresResult {
   int iterations = 0;     // operator applications inside the Arnoldi loops
-  double rel_residual = 0;  // |b - A x| / |b|: the true one if verified and stopped on the
-                            // tolerance, else as tracked by the Givens rotations
+  double rel_residual = 0;  // |b - A x| / |b|: the true one if verified, else as tracked by the
+                            // Givens rotations
 };
 
 class FGMRES {
@@ -56,7 +57,7 @@ class FGMRES {
 
   // recycle: the next solve starts with the kept corrections of this one (same operator, other b)
   void set_recycle(bool on) { recycle_ = on; }
-  // verify: stop on the tolerance only when the true residual meets it
+  // verify: stop on the tolerance only when the true residual meets it, and report the true one
   void set_verify(bool on) { verify_ = on; }
 
   // matvec(const double* x, double* y): y = A x; precond(const double* v, double* z): z = M^{-1} v;
@@ -193,7 +194,8 @@ class FGMRES {
         }
       }
       x_zero = false;
-      if (it >= max_iter || (res <= target && !verify_)) break;
+      // verified: always back to the top, which evaluates the true residual and stops there
+      if (!verify_ && (res <= target || it >= max_iter)) break;
     }
     out.iterations = it;
     out.rel_residual = res / bnorm;
