@@ -168,6 +168,7 @@ int Solver::update(double* U, const double* dU) {
 }
 
 long Solver::cap_change(const double* U, double* dU, double c, double* factor) const {
+  if (!(c > 0) && !factor) return 0;  // off, and no factors asked for: no pass over the cells
   const int n = m.ncell;
   const double gm1 = g - 1.0;
   long cut = 0;
