@@ -2,6 +2,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 find_package(OpenMP REQUIRED)
+# Eigen (header only, Debian libeigen3-dev): the small dense problems of the Krylov solvers
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 option(FOSC_NATIVE "optimise fosc-solver for the build machine (-march=native)" ON)
 # the wheel (scikit-build-core) needs no tests; a development build has them
 if(DEFINED SKBUILD)
@@ -29,7 +31,10 @@ if(FOSC_NATIVE)
   endif()
 endif()
 target_compile_options(fosc_core PUBLIC ${FOSC_FLAGS})
-target_link_libraries(fosc_core PUBLIC OpenMP::OpenMP_CXX)
+target_link_libraries(fosc_core PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen)
+# Eigen solves only 60 x 60 problems here: its SIMD buys nothing, and with -march=native GCC 12
+# warns falsely (maybe-uninitialized) in its AVX-512 reductions
+target_compile_definitions(fosc_core PUBLIC EIGEN_DONT_VECTORIZE)
 
 add_executable(fosc-solver ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
 target_link_libraries(fosc-solver PRIVATE fosc_core)

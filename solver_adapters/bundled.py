@@ -176,9 +176,13 @@ class BundledSettings(BaseModel):
     # linearised frequency domain (docs/lfd.md; --method lfd / auto)
     lfd_restart: int = Field(60, ge=1, le=500, description="LFD: GMRES Krylov vectors per cycle")
     lfd_max_iter: int = Field(600, ge=1, description="LFD: GMRES iterations per mode at most")
-    lfd_augment: int = Field(5, ge=0, description="LFD: of the lfd_restart directions of a GMRES cycle, this many are "
-                             "the corrections of the cycles before (LGMRES; ANF coarse: 358 iterations to lfd_tol "
-                             "instead of ~850 with 0, docs/lfd.md; must be < lfd_restart)")
+    lfd_augment: int = Field(5, ge=0, description="LFD, with lfd_deflate = 0: of the lfd_restart directions of a GMRES "
+                             "cycle, this many are the corrections of the cycles before (LGMRES; ANF coarse: 358 "
+                             "iterations to lfd_tol instead of ~850 with 0, docs/lfd.md; must be < lfd_restart)")
+    lfd_deflate: int = Field(20, ge=0, description="LFD: GMRES-DR, the harmonic Ritz vectors kept at each restart "
+                             "of the lfd_restart-vector cycles (0 = LGMRES with lfd_augment instead). ANF medium alpha "
+                             "10: both solves at lfd_tol in 373 / 387 iterations where LGMRES stopped at the 600 cap "
+                             "(7e-4, 4e-3); alpha 0: 185 / 190 against 201 / 187; docs/lfd.md; at most lfd_restart - 2")
     lfd_tol: float = Field(
         1e-4, gt=0, lt=1, description="LFD: relative GMRES residual of each mode's linear solve (ANF coarse alpha 0-20, "
         "medium alpha 0: moment amplitudes within 1.2e-4 of those at 1e-5 in 26-37 % fewer iterations, docs/lfd.md; "
@@ -202,6 +206,9 @@ class BundledSettings(BaseModel):
                              f"steady_stall_window ({self.steady_stall_window})")
         if self.newton_cfl_max < self.newton_cfl_start:
             raise ValueError(f"newton_cfl_max ({self.newton_cfl_max}) must be >= newton_cfl_start ({self.newton_cfl_start})")
+        if self.lfd_deflate > self.lfd_restart - 2:
+            raise ValueError(f"lfd_deflate ({self.lfd_deflate}) must be at most lfd_restart - 2 ({self.lfd_restart - 2}), "
+                             "or 0 for LGMRES")
         return self
 
     def for_case(self, model: str, lfd: bool = False) -> "BundledSettings":

@@ -162,6 +162,7 @@ const std::vector<std::pair<std::string, Setter>>& keys() {
       {"lfd_restart", integer(&Config::lfd_restart)},
       {"lfd_max_iter", integer(&Config::lfd_max_iter)},
       {"lfd_augment", integer(&Config::lfd_augment)},
+      {"lfd_deflate", integer(&Config::lfd_deflate)},
       {"lfd_tol", real(&Config::lfd_tol)},
       {"lfd_cfl", real(&Config::lfd_cfl)},
       {"lfd_precond_sweeps", integer(&Config::lfd_precond_sweeps)},
@@ -292,6 +293,8 @@ void check_config(const Config& c) {
   if (c.lfd_max_iter < 1) throw FoscError(2, "config key 'lfd_max_iter' must be >= 1");
   if (c.lfd_augment < 0 || c.lfd_augment >= c.lfd_restart)
     throw FoscError(2, "config key 'lfd_augment' must be in [0, lfd_restart)");
+  if (c.lfd_deflate < 0 || (c.lfd_deflate > 0 && c.lfd_deflate > c.lfd_restart - 2))
+    throw FoscError(2, "config key 'lfd_deflate' must be 0 or in [1, lfd_restart - 2]");
   if (!(c.lfd_tol > 0 && c.lfd_tol < 1)) throw FoscError(2, "config key 'lfd_tol' must be in (0, 1)");
   if (!(c.lfd_cfl > 0)) throw FoscError(2, "config key 'lfd_cfl' must be > 0");
   if (c.lfd_precond_sweeps < 1) throw FoscError(2, "config key 'lfd_precond_sweeps' must be >= 1");

@@ -101,6 +101,7 @@ struct Config {
   int lfd_write_field;             // 1: write lfd_<mode>.bin (complex state amplitude, mesh order)
   int lfd_restart, lfd_max_iter;   // GMRES(m) restart length, iterations per mode at most
   int lfd_augment;                 // of the lfd_restart directions, previous corrections (LGMRES)
+  int lfd_deflate;                 // > 0: GMRES-DR, harmonic Ritz vectors kept at a restart (instead of LGMRES)
   double lfd_tol;                  // relative GMRES residual of each mode
   double lfd_cfl;                  // pseudo-time term of the LU-SGS preconditioner
   int lfd_precond_sweeps;          // symmetric LU-SGS sweeps of the preconditioner

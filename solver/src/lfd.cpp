@@ -9,6 +9,7 @@
 #include "io.hpp"
 #include "krylov.hpp"
 #include "linalg/gmres.hpp"
+#include "linalg/gmres_dr.hpp"
 
 #include <omp.h>
 
@@ -213,15 +214,23 @@ int run_lfd(Solver& S, const std::vector<double>& U0, const std::string& steady_
   const auto dot = [&](const double* a, const double* b) { return L.sd(a, b, 2 * n); };
   const auto A = [&](const double* x, double* y) { L.matvec(x, y); };
   const auto M = [&](const double* x, double* y) { L.precond(x, y); };
+  // lfd_deflate > 0: GMRES-DR (deflated restarts); else LGMRES with lfd_augment corrections
   fosc::linalg::FGMRES gm;
-  gm.resize(N, cfg.lfd_restart, false, cfg.lfd_augment);  // a fixed preconditioner: the basis only
-  // each mode after the first starts with the LGMRES corrections the one before kept: the same
-  // operator (up to the symbol), so its slow components are those of the next solve too
-  // (ANF medium alpha 0, lfd_tol 1e-4: plunge 187 GMRES iterations after the pitch, 209 alone)
-  gm.set_recycle(true);
-  // "solved" must mean the true residual: the recurrence agrees with it to 3 digits with the
-  // default preconditioner, but not in general (5x apart with a coarse-grid correction, docs/lfd.md)
-  gm.set_verify(true);
+  fosc::linalg::GmresDR gdr;
+  const bool deflated = cfg.lfd_deflate > 0;
+  if (deflated) {
+    gdr.resize(N, cfg.lfd_restart, cfg.lfd_deflate);
+    gdr.set_verify(true);
+  } else {
+    gm.resize(N, cfg.lfd_restart, false, cfg.lfd_augment);  // a fixed preconditioner: the basis only
+    // each mode after the first starts with the LGMRES corrections the one before kept: the same
+    // operator (up to the symbol), so its slow components are those of the next solve too
+    // (ANF medium alpha 0, lfd_tol 1e-4: plunge 187 GMRES iterations after the pitch, 209 alone)
+    gm.set_recycle(true);
+    // "solved" must mean the true residual: the recurrence agrees with it to 3 digits with the
+    // default preconditioner, but not in general (5x apart with a coarse-grid correction, docs/lfd.md)
+    gm.set_verify(true);
+  }
   std::vector<double> b(N), x(N), r(N), Rp(n5), Up(n5);
   for (size_t im = 0; im < modes.size(); ++im) {
     const LfdMode& md = modes[im];
@@ -255,14 +264,19 @@ int run_lfd(Solver& S, const std::vector<double>& U0, const std::string& steady_
     L.base();  // the preconditioner reads the face normals and grid speeds of frame 0
     std::fill(x.begin(), x.end(), 0.0);
     // the residual history: every 10th iteration (recurrence) and the true residual at each restart
-    const fosc::linalg::GmresResult gr = gm.solve(
-        A, M, dot, b.data(), x.data(), cfg.lfd_tol, cfg.lfd_max_iter, [&](int it, double rr, bool restart) {
-          if (restart || it % 10 == 0) {
-            std::printf("LFD %s %d %.3e%s\n", md.name.c_str(), it, rr, restart ? " restart (true residual)" : "");
-            std::fflush(stdout);
-          }
-        });
+    const auto log_residual = [&](int it, double rr, bool restart) {
+      if (restart || it % 10 == 0) {
+        std::printf("LFD %s %d %.3e%s\n", md.name.c_str(), it, rr, restart ? " restart (true residual)" : "");
+        std::fflush(stdout);
+      }
+    };
+    const fosc::linalg::GmresResult gr =
+        deflated ? gdr.solve(A, M, dot, b.data(), x.data(), cfg.lfd_tol, cfg.lfd_max_iter, log_residual)
+                 : gm.solve(A, M, dot, b.data(), x.data(), cfg.lfd_tol, cfg.lfd_max_iter, log_residual);
     const int its = gr.iterations;
+    if (deflated)
+      std::printf("lfd %s: GMRES-DR(%d, %d), %d deflated restarts\n", md.name.c_str(), cfg.lfd_restart, cfg.lfd_deflate,
+                  gdr.deflated_restarts());
     // the true linear residual |A x - b| / |b| (not the recurrence): the verified GMRES ends on it
     const double lin_res = gr.rel_residual;
     if (std::getenv("FOSC_LFD_CHECK")) {

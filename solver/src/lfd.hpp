@@ -7,7 +7,7 @@
 //   (s V + J) U_hat = -R_p p_hat,   s = i w (or BDF2's symbol),   J = dR/dU (U0, p0), second
 // order, the limiter linearised (lfd_limiter = linearised) or frozen at the steady state's values,
 // solved as the real 2x2-block system [J + sr V, -si V; si V, J + sr V] [Ur; Ui] = -[br; bi] by
-// restarted GMRES (augmented: LGMRES, lfd_augment), right-preconditioned on each half by LU-SGS sweeps or the block ILU(0) of the
+// GMRES-DR (deflated restarts, lfd_deflate; or LGMRES, lfd_augment), right-preconditioned on each half by LU-SGS sweeps or the block ILU(0) of the
 // first-order Jacobian (lfd_preconditioner). The C++ side knows no motion formulas:
 // the complex amplitudes p_hat per mode come from the lfd file (written from fosc/motion.py).
 #pragma once
