@@ -117,6 +117,14 @@ def test_settings_reject_an_inverted_cfl_range():
         BundledSettings(cfl_min=50.0, cfl_max=10.0)
 
 
+def test_settings_reject_more_deflation_vectors_than_a_gmres_cycle_holds():
+    """GMRES-DR keeps at most lfd_restart - 2 harmonic Ritz vectors; 0 (LGMRES) is always allowed."""
+    with pytest.raises(ValueError, match="lfd_deflate"):
+        BundledSettings(lfd_restart=30, lfd_deflate=29)
+    assert BundledSettings(lfd_restart=30, lfd_deflate=28).lfd_deflate == 28
+    assert BundledSettings(lfd_restart=10, lfd_deflate=0).lfd_deflate == 0
+
+
 def test_docs_list_every_settings_key_with_its_default():
     """docs/solver.md carries the generated table (regenerate: config_keys_markdown())."""
     assert config_keys_markdown() in (REPO / "docs" / "solver.md").read_text()
