@@ -385,9 +385,8 @@ static void test_gmres_verified_stops_on_the_true_residual() {
     for (int i = 0; i < n; ++i) rr += (b[i] - Ax[i]) * (b[i] - Ax[i]);
     return std::sqrt(rr / dot(b.data(), b.data()));
   };
-  const double tol = 1e-8;
-  double rel[2], truth[2];
-  for (int verify = 0; verify < 2; ++verify) {
+  // non-flexible GMRES(40) from zero with a preconditioner that alternates between two scalings
+  auto solve_alternating = [&](bool verify, double tol, int max_iter, std::vector<double>& x) {
     int calls = 0;
     auto varprec = [&](const double* v, double* z) {
       ++calls;
@@ -396,9 +395,15 @@ static void test_gmres_verified_stops_on_the_true_residual() {
     };
     FGMRES gm;
     gm.resize(n, 40, false);
-    gm.set_verify(verify == 1);
-    std::vector<double> x(n, 0.0);
-    GmresResult r = gm.solve(matvec, varprec, dot, b.data(), x.data(), tol, 400);
+    gm.set_verify(verify);
+    x.assign(n, 0.0);
+    return gm.solve(matvec, varprec, dot, b.data(), x.data(), tol, max_iter);
+  };
+  const double tol = 1e-8;
+  double rel[2], truth[2];
+  for (int verify = 0; verify < 2; ++verify) {
+    std::vector<double> x;
+    GmresResult r = solve_alternating(verify == 1, tol, 400, x);
     rel[verify] = r.rel_residual;
     truth[verify] = true_rel(x);
   }
@@ -408,17 +413,8 @@ static void test_gmres_verified_stops_on_the_true_residual() {
               "verified: reported %.3e, true %.3e", rel[1], truth[1]);
   // stopped by max_iter, a verified solve reports the true residual too
   {
-    int calls = 0;
-    auto varprec = [&](const double* v, double* z) {
-      ++calls;
-      const double w = 1.0 / (3.0 + 0.3 * (calls % 2));
-      for (int i = 0; i < n; ++i) z[i] = w * v[i];
-    };
-    FGMRES gm;
-    gm.resize(n, 40, false);
-    gm.set_verify(true);
-    std::vector<double> x(n, 0.0);
-    GmresResult r = gm.solve(matvec, varprec, dot, b.data(), x.data(), 1e-14, 6);
+    std::vector<double> x;
+    GmresResult r = solve_alternating(true, 1e-14, 6, x);
     const double t = true_rel(x);
     FOSC_CHECKF(r.iterations == 6 && std::fabs(r.rel_residual - t) <= 1e-12 * t,
                 "verified, max_iter 6: %d iterations, reported %.6e, true %.6e", r.iterations, r.rel_residual, t);

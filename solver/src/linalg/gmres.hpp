@@ -26,6 +26,8 @@
 #include <cstddef>
 #include <vector>
 
+#include "vector_ops.hpp"
+
 namespace fosc::linalg {
 
 struct GmresResult {
@@ -205,16 +207,6 @@ class FGMRES {
   }
 
  private:
-  static void copy(long N, const double* a, double* b) {
-#pragma omp parallel for schedule(static) if (N > 50000)
-    for (long i = 0; i < N; ++i) b[i] = a[i];
-  }
-  // y = alpha a + beta y
-  static void axpby(long N, double alpha, const double* a, double beta, double* y) {
-#pragma omp parallel for schedule(static) if (N > 50000)
-    for (long i = 0; i < N; ++i) y[i] = (alpha != 0.0 ? alpha * a[i] : 0.0) + beta * y[i];
-  }
-
   bool recycle_ = false, verify_ = false;
   int n_aug_ = 0, newest_ = -1;
   size_t n_ = 0;

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "gmres.hpp"  // GmresResult
+#include "vector_ops.hpp"
 
 namespace fosc::linalg {
 
@@ -130,13 +131,14 @@ class GmresDR {
       }
       // deflated restart after a full cycle
       const VectorXd s = c - H * y;  // the least-squares residual, r = V_{m+1} s
-      const int kk = harmonic_ritz_basis(H, m);
+      const MatrixXd G = harmonic_ritz_basis(H, m);
+      const int kk = (int)G.cols();
       if (kk <= 0) {  // no harmonic Ritz vectors (singular or failed eigenproblem): plain restart
         fresh = true;
         continue;
       }
       MatrixXd P0 = MatrixXd::Zero(m + 1, kk + 1);
-      P0.topLeftCorner(m, kk) = G_;
+      P0.topLeftCorner(m, kk) = G;
       P0.col(kk) = s;
       const MatrixXd P = Eigen::HouseholderQR<MatrixXd>(P0).householderQ() * MatrixXd::Identity(m + 1, kk + 1);
       const MatrixXd Hk = P.transpose() * H * P.topLeftCorner(m, kk);  // (kk + 1) x kk
@@ -187,42 +189,43 @@ class GmresDR {
     }
   }
 
-  // G_ (m x kk, orthogonal to nothing yet): real basis of the harmonic Ritz vectors of the
-  // cycle's H (m + 1 x m) with the smallest |theta|, at least k_ of them (a complex pair whole).
+  // A real basis (m x kk, not orthonormal) of the harmonic Ritz vectors of the cycle's H (m + 1 x m)
+  // with the smallest |theta|, at least k_ of them (a complex pair whole); no columns if the
+  // harmonic problem is singular or the eigensolver fails.
   // Harmonic Ritz pairs: (F + h^2 F^{-T} e_m e_m^T) g = theta g, F = H(0:m, 0:m), h = H(m, m-1).
-  int harmonic_ritz_basis(const Eigen::MatrixXd& H, int m) {
+  Eigen::MatrixXd harmonic_ritz_basis(const Eigen::MatrixXd& H, int m) const {
     using Eigen::MatrixXd;
     using Eigen::VectorXd;
     const MatrixXd F = H.topRows(m);
     Eigen::FullPivLU<MatrixXd> lu(F.transpose());
-    if (!lu.isInvertible()) return 0;
+    if (!lu.isInvertible()) return MatrixXd(m, 0);
     VectorXd em = VectorXd::Zero(m);
     em(m - 1) = 1.0;
     const VectorXd f = lu.solve(em);
     MatrixXd Hh = F;
     Hh.col(m - 1) += H(m, m - 1) * H(m, m - 1) * f;
     Eigen::EigenSolver<MatrixXd> es(Hh);
-    if (es.info() != Eigen::Success) return 0;
+    if (es.info() != Eigen::Success) return MatrixXd(m, 0);
     const Eigen::VectorXcd ev = es.eigenvalues();
     const Eigen::MatrixXcd EV = es.eigenvectors();
     std::vector<int> order(m);
     for (int i = 0; i < m; ++i) order[i] = i;
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return std::abs(ev(a)) < std::abs(ev(b)); });
-    G_.resize(m, std::min(m - 1, k_ + 1));
+    MatrixXd G(m, std::min(m - 1, k_ + 1));
     int cols = 0;
     for (int idx : order) {
       if (cols >= k_) break;
       if (ev(idx).imag() < 0) continue;  // its conjugate's real and imaginary parts span it
       if (ev(idx).imag() == 0) {
-        G_.col(cols++) = EV.col(idx).real();
+        G.col(cols++) = EV.col(idx).real();
       } else {
-        if (cols + 2 > G_.cols()) break;
-        G_.col(cols++) = EV.col(idx).real();
-        G_.col(cols++) = EV.col(idx).imag();
+        if (cols + 2 > G.cols()) break;
+        G.col(cols++) = EV.col(idx).real();
+        G.col(cols++) = EV.col(idx).imag();
       }
     }
-    G_.conservativeResize(m, cols);
-    return cols;
+    G.conservativeResize(m, cols);
+    return G;
   }
 
   // V_{0..kk} <- V_{0..m} P, element by element in place (each element's m + 1 values read first)
@@ -246,24 +249,10 @@ class GmresDR {
     }
   }
 
-  static void copy(long N, const double* a, double* b) {
-#pragma omp parallel for schedule(static) if (N > 50000)
-    for (long i = 0; i < N; ++i) b[i] = a[i];
-  }
-  static void scale(long N, double a, double* y) {
-#pragma omp parallel for schedule(static) if (N > 50000)
-    for (long i = 0; i < N; ++i) y[i] *= a;
-  }
-  static void axpy(long N, double a, const double* x, double* y) {
-#pragma omp parallel for schedule(static) if (N > 50000)
-    for (long i = 0; i < N; ++i) y[i] += a * x[i];
-  }
-
   bool verify_ = false;
   int n_deflated_ = 0;
   size_t n_ = 0;
   int m_ = 2, k_ = 0;
-  Eigen::MatrixXd G_;
   std::vector<double> V, z, r;
 };
 
